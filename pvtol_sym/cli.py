@@ -1,0 +1,111 @@
+"""The ``pvtol-sym`` command line.
+
+Every sub-command takes the vehicle options (``--mass`` ...); bad input ends with one line on stderr and exit
+status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import NoReturn
+
+from pvtol_sym.errors import InputError
+from pvtol_sym.params import Params, parse_gains
+
+__all__ = ["main"]
+
+DEFAULT_OUT = Path("generated")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        # One line, like every other bad-input message, instead of argparse's usage block.
+        self.exit(2, f"pvtol-sym: error: {message} (see pvtol-sym --help)\n")
+
+
+def _add_params(ap: argparse.ArgumentParser) -> None:
+    d = Params()
+    g = ap.add_argument_group("vehicle and gains (defaults: the paper's Section 4 and eq 88)")
+    g.add_argument("--mass", type=str, default=str(d.m), help="m [kg] (default %(default)s)")
+    g.add_argument("--inertia", type=str, default=str(d.J), help="J [kg m^2] (default %(default)s)")
+    g.add_argument("--gravity", type=str, default=str(d.g), help="g [m/s^2] (default %(default)s)")
+    g.add_argument("--gains-tra", default=",".join(map(str, d.k_tra)), metavar="a,b,c,d",
+                   help="gains on the errors of x, x', x'', x''' (default %(default)s)")
+    g.add_argument("--gains-alt", default=",".join(map(str, d.k_alt)), metavar="a,b,c,d",
+                   help="gains on the errors of z, z', z'', z''' (default %(default)s)")
+
+
+def params_from_args(args: argparse.Namespace) -> Params:
+    """Build validated :class:`Params` from the vehicle options (raises :class:`InputError`)."""
+    return Params(
+        m=args.mass,  # validated (and converted) by Params
+        J=args.inertia,
+        g=args.gravity,
+        k_tra=parse_gains(args.gains_tra, "gains-tra"),  # type: ignore[arg-type]
+        k_alt=parse_gains(args.gains_alt, "gains-alt"),  # type: ignore[arg-type]
+    )
+
+
+def _cmd_all(args: argparse.Namespace) -> int:
+    from pvtol_sym.generate import regenerate
+
+    p = params_from_args(args)
+    out = Path(args.out)
+    print(f"regenerating {out}/ ...")
+    regenerate(out, p)
+    from pvtol_sym.claims import verify_all, summary_table
+
+    print()
+    print(summary_table(verify_all(p), brief=True))
+    return 0
+
+
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from pvtol_sym.claims import report_json, summary_table, verify_all
+
+    claims = verify_all(params_from_args(args))
+    if args.json:
+        print(json.dumps(report_json(claims), indent=2, sort_keys=True))
+    else:
+        print(summary_table(claims, brief=not args.full))
+    return 0
+
+
+Command = Callable[[argparse.Namespace], int]
+
+
+def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
+    ap = _Parser(prog="pvtol-sym", description=__doc__.splitlines()[0] if __doc__ else None)
+    sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    commands: dict[str, Command] = {}
+
+    a = sub.add_parser("all", help="regenerate everything under generated/ and print the verification summary")
+    a.add_argument("--out", default=str(DEFAULT_OUT), help="output folder (default %(default)s)")
+    _add_params(a)
+    commands["all"] = _cmd_all
+
+    v = sub.add_parser("verify", help="check every numbered equation and claim of the paper")
+    v.add_argument("--json", action="store_true", help="machine-readable report")
+    v.add_argument("--full", action="store_true", help="print printed/derived forms and details too")
+    _add_params(v)
+    commands["verify"] = _cmd_verify
+
+    return ap, commands
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap, commands = _build_parser()
+    args = ap.parse_args(argv)
+    try:
+        return commands[args.command](args)
+    except InputError as exc:
+        print(f"pvtol-sym: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
