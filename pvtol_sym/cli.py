@@ -75,7 +75,32 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_codegen(args: argparse.Namespace) -> int:
+    from pvtol_sym.codegen import write_library
+
+    files = write_library(params_from_args(args), Path(args.out))
+    for f in files:
+        print(f)
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from pvtol_sym.bench import main as bench_main
+
+    return bench_main(params_from_args(args), calls=args.calls, repeats=args.repeats, cc=args.cc)
+
+
 Command = Callable[[argparse.Namespace], int]
+
+
+def _positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if n <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return n
 
 
 def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
@@ -93,6 +118,18 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     v.add_argument("--full", action="store_true", help="print printed/derived forms and details too")
     _add_params(v)
     commands["verify"] = _cmd_verify
+
+    c = sub.add_parser("codegen", help="write the embeddable C controller library (generated/c/)")
+    c.add_argument("--out", default=str(DEFAULT_OUT / "c"), help="output folder (default %(default)s)")
+    _add_params(c)
+    commands["codegen"] = _cmd_codegen
+
+    b = sub.add_parser("bench", help="time the generated C controller against hand-written C, CasADi and numpy")
+    b.add_argument("--calls", type=_positive_int, default=2_000_000, help="C calls per timing (default %(default)s)")
+    b.add_argument("--repeats", type=_positive_int, default=7, help="timings per variant (default %(default)s)")
+    b.add_argument("--cc", default=None, help="C compiler (default: cc, gcc or clang on PATH)")
+    _add_params(b)
+    commands["bench"] = _cmd_bench
 
     return ap, commands
 
