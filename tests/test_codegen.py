@@ -1,0 +1,230 @@
+"""The generated C library: files, determinism, strict compilation, and equality with the references.
+
+The library is compiled with gcc using exactly the promised flags and called through cffi. Accuracy uses the
+error measure of ``tests/_c_support.py``: relative error, with an absolute floor of FLOOR = 1e-3 times the
+term scale S of each output (S = the formula with every term made non-negative; a double evaluation of ~20
+operations has a rounding error of at most ~20 eps S = 4.4e-15 S, so at the floor 1e-12 leaves a margin).
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from pvtol_sym import casadi_model, codegen
+from pvtol_sym.params import Params
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _c_support as cs  # noqa: E402
+
+N_VEHICLES, PER_VEHICLE = 200, 500  # 1e5 samples
+TOL_DOUBLE = 1e-12
+#: Float build: error bound 1e-6 S (about 17 float epsilons) on float-rounded inputs; measured ~3e-7 S.
+TOL_FLOAT_ABS = 1e-6
+KEYS = ("ctrl", "flat", "dyn")
+
+
+def _have_gcc() -> bool:
+    try:
+        codegen.find_compiler("gcc")
+    except Exception:
+        return False
+    return True
+
+
+if not _have_gcc():  # pragma: no cover - CI has gcc
+    pytest.skip("gcc is not installed", allow_module_level=True)
+
+
+@pytest.fixture(scope="module")
+def gen_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("gen") / "c"
+    codegen.write_library(Params(), out)
+    return out
+
+
+@pytest.fixture(scope="module")
+def clib(gen_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> cs.CLib:
+    return cs.build_and_load(gen_dir, tmp_path_factory.mktemp("build"))
+
+
+@pytest.fixture(scope="module")
+def clib_float(gen_dir: Path, tmp_path_factory: pytest.TempPathFactory) -> cs.CLib:
+    return cs.build_and_load(gen_dir, tmp_path_factory.mktemp("buildf"), float_build=True)
+
+
+@pytest.fixture(scope="module")
+def samples() -> cs.Samples:
+    return cs.random_samples(N_VEHICLES, PER_VEHICLE, seed=20261214)
+
+
+@pytest.fixture(scope="module")
+def c_results(clib: cs.CLib, samples: cs.Samples) -> dict[str, np.ndarray]:
+    return cs.call_batch(clib, samples.params, samples.state, samples.ref, samples.inp)
+
+
+@pytest.fixture(scope="module")
+def scales(samples: cs.Samples) -> dict[str, np.ndarray]:
+    return {
+        "ctrl": cs.controller_scale(samples.params, samples.state, samples.ref),
+        "flat": cs.flat_scale(samples.params, samples.state),
+        "dyn": cs.dynamics_scale(samples.params, samples.state, samples.inp),
+    }
+
+
+# ------------------------------------------------------------------------------------------------- files
+
+
+def test_library_files_and_api(gen_dir: Path) -> None:
+    assert sorted(p.name for p in gen_dir.iterdir()) == sorted(codegen.LIBRARY_FILES)
+    header = (gen_dir / "pvtol_controller.h").read_text()
+    assert cs.error_codes(gen_dir / "pvtol_controller.h") == {
+        "PVTOL_OK": 0, "PVTOL_ERR_SINGULAR": 1, "PVTOL_ERR_NONFINITE": 2, "PVTOL_ERR_PARAM": 3,
+    }
+    flat = " ".join(header.split())
+    for decl in (
+        "int pvtol_controller(const pvtol_params *p, const pvtol_real state[8], const pvtol_real ref[10], "
+        "pvtol_real out[2]);",
+        "int pvtol_flat_state(const pvtol_params *p, const pvtol_real state[8], pvtol_real xi[8]);",
+        "int pvtol_dynamics(const pvtol_params *p, const pvtol_real state[8], const pvtol_real input[2], "
+        "pvtol_real dstate[8]);",
+        "typedef double pvtol_real;",
+    ):
+        assert decl in flat
+    for name, text in ((p.name, p.read_text()) for p in gen_dir.iterdir()):
+        assert "main(" not in text, name  # the library holds no program
+        assert not re.search(r"\b(malloc|calloc|realloc|free)\s*\(", text), name  # no heap
+        assert str(gen_dir) not in text and "/tmp" not in text and "/home" not in text, name
+    # The only statics are functions (no mutable or constant tables left from CasADi's metadata).
+    kernels = (gen_dir / "pvtol_casadi_kernels.h").read_text()
+    statics = re.findall(r"^static .*$", kernels, flags=re.M)
+    assert statics and all(re.match(r"static (int|casadi_real) casadi_\w+\(", s) for s in statics), statics
+    assert "CasADi " + ca.__version__ in kernels
+
+
+def test_regeneration_is_byte_identical(gen_dir: Path, tmp_path: Path) -> None:
+    # Once more in this process and once in a fresh interpreter through the command line.
+    again = tmp_path / "again"
+    codegen.write_library(Params(), again)
+    cli = tmp_path / "cli"
+    subprocess.run([sys.executable, "-m", "pvtol_sym", "codegen", "--out", str(cli)], check=True,
+                   capture_output=True, cwd=Path(__file__).resolve().parents[1])
+    for name in codegen.LIBRARY_FILES:
+        ref = (gen_dir / name).read_bytes()
+        assert (again / name).read_bytes() == ref, name
+        assert (cli / name).read_bytes() == ref, name
+
+
+def test_kernels_are_casadis_code(gen_dir: Path) -> None:
+    # Every kernel body line is a line of CasADi's own output: the trimming drops, it does not rewrite.
+    raw = set(codegen.casadi_source().splitlines())
+    kernels = (gen_dir / "pvtol_casadi_kernels.h").read_text().splitlines()
+    start = kernels.index("/* pvtol_cg_controller:(state[8],ref[10],p[11])->(out[2]) */")
+    body = [ln for ln in kernels[start:] if ln.startswith("  ") and "(void)" not in ln]
+    assert len(body) > 100
+    assert all(ln in raw for ln in body)
+
+
+def test_kernel_shape_check_fails_loudly() -> None:
+    with pytest.raises(RuntimeError, match="entry points"):
+        codegen.kernels_source("/* not CasADi output */\n")
+
+
+def test_default_params_header(gen_dir: Path) -> None:
+    text = (gen_dir / "pvtol_params_default.h").read_text()
+    p = Params()
+    nums = [float(x) for x in re.findall(r"[-+]?\d+\.\d*(?:e[-+]?\d+)?", text.split("#define PVTOL_PARAMS_DEFAULT \\")[1])]
+    assert nums == [p.m, p.J, p.g, *p.k_tra, *p.k_alt, 1e-6 * (p.m * p.g)]
+
+
+@pytest.mark.parametrize("float_build", [False, True], ids=["double", "float"])
+def test_compiles_strict_with_libm_only_and_no_globals(gen_dir: Path, tmp_path: Path, float_build: bool) -> None:
+    obj = tmp_path / "pvtol.o"
+    flags = [*codegen.STRICT_CFLAGS, *(["-DPVTOL_FLOAT"] if float_build else [])]
+    # Extra warnings that would reveal hidden double arithmetic in the float build or sloppy prototypes.
+    extra = ["-Wconversion", "-Wdouble-promotion", "-Wshadow", "-Wstrict-prototypes", "-Wmissing-prototypes"]
+    subprocess.run(["gcc", *flags, *extra, "-c", str(gen_dir / "pvtol_controller.c"), "-o", str(obj)],
+                   check=True, capture_output=True, text=True)
+    nm = subprocess.run(["nm", str(obj)], check=True, capture_output=True, text=True).stdout
+    kinds = {(ln.split()[-2], ln.split()[-1]) for ln in nm.splitlines() if ln.strip()}
+    exported = {name for kind, name in kinds if kind == "T"}
+    assert exported == {"pvtol_controller", "pvtol_flat_state", "pvtol_dynamics"}
+    # No writable data at all (D/d/B/b/C = initialised or zeroed globals and statics): re-entrant.
+    assert not {name for kind, name in kinds if kind in "DdBbCG"}
+    undefined = {name for kind, name in kinds if kind == "U"}
+    libm = {"sin", "cos", "sincos", "sinf", "cosf", "sincosf"}
+    assert undefined <= libm, undefined
+    # Links into a program with -lm and nothing else.
+    main = tmp_path / "main.c"
+    main.write_text('#include "pvtol_controller.h"\nint main(void) { pvtol_real o[2] = {0, 0};\n'
+                    "  return pvtol_controller(0, 0, 0, o) == PVTOL_ERR_PARAM ? 0 : 1; }\n")
+    exe = tmp_path / "main"
+    subprocess.run(["gcc", *flags, "-I", str(gen_dir), str(main), str(obj), "-o", str(exe), "-lm"],
+                   check=True, capture_output=True)
+    assert subprocess.run([str(exe)], check=False).returncode == 0
+
+
+# ---------------------------------------------------------------------------------------------- accuracy
+
+
+def test_random_samples_all_succeed(c_results: dict[str, np.ndarray], samples: cs.Samples) -> None:
+    assert len(samples) == 100_000
+    assert np.all(c_results["codes"] == 0)
+    for k in KEYS:
+        assert np.all(np.isfinite(c_results[k]))
+
+
+def _check(c: np.ndarray, r: np.ndarray, scale: np.ndarray, tol: float, label: str) -> float:
+    err = cs.scaled_error(c, r, scale)
+    worst = float(err.max())
+    i = np.unravel_index(int(err.argmax()), err.shape)
+    assert worst <= tol, f"{label}: max error {worst:.3g} at sample {i[0]} component {i[1]}"
+    return worst
+
+
+def test_equal_to_numpy_reference(c_results: dict[str, np.ndarray], samples: cs.Samples,
+                                  scales: dict[str, np.ndarray]) -> None:
+    ref = cs.numpy_reference(samples)
+    for k in KEYS:
+        _check(c_results[k], ref[k], scales[k], TOL_DOUBLE, f"C vs numpy ({k})")
+
+
+def test_equal_to_sympy_derivation(c_results: dict[str, np.ndarray], samples: cs.Samples,
+                                   scales: dict[str, np.ndarray]) -> None:
+    ref = cs.sympy_reference(samples.params, samples.state, samples.ref, samples.inp)
+    for k in KEYS:
+        _check(c_results[k], ref[k], scales[k], TOL_DOUBLE, f"C vs SymPy ({k})")
+
+
+def test_equal_to_casadi_function(c_results: dict[str, np.ndarray], samples: cs.Samples,
+                                  scales: dict[str, np.ndarray]) -> None:
+    n = len(samples)
+    p = samples.params[:, :11].T
+    funcs = {
+        "ctrl": (casadi_model.controller_function(), (samples.state.T, samples.ref.T, p)),
+        "flat": (casadi_model.flat_state_function(), (samples.state.T, p)),
+        "dyn": (casadi_model.dynamics_function(), (samples.state.T, samples.inp.T, p)),
+    }
+    for k, (f, args) in funcs.items():
+        ref = np.asarray(f.map(n)(*args)).T
+        _check(c_results[k], ref, scales[k], TOL_DOUBLE, f"C vs CasADi Function ({k})")
+
+
+def test_float_build_accuracy(clib_float: cs.CLib, samples: cs.Samples) -> None:
+    # Compare on float-rounded inputs, so the measure is the library's own error, not input rounding.
+    sub = slice(0, 20_000)
+    P, S, R, W = (a[sub].astype(np.float32).astype(np.float64)
+                  for a in (samples.params, samples.state, samples.ref, samples.inp))
+    res = cs.call_batch(clib_float, P, S, R, W)
+    assert np.all(res["codes"] == 0)
+    ref = cs.sympy_reference(P, S, R, W)
+    scale = {"ctrl": cs.controller_scale(P, S, R), "flat": cs.flat_scale(P, S), "dyn": cs.dynamics_scale(P, S, W)}
+    for k in KEYS:
+        worst = float(np.max(np.abs(res[k] - ref[k]) / scale[k]))
+        assert worst <= TOL_FLOAT_ABS, f"float build ({k}): |c - r| / S = {worst:.3g}"
