@@ -1,0 +1,150 @@
+"""The C library under AddressSanitizer + UndefinedBehaviorSanitizer and under valgrind memcheck.
+
+The inputs are the accuracy test's 1e5 seeded random samples (seed and ranges of test_codegen.py) plus an
+edge set: NaN, +inf and -inf in every input position, non-positive parameters, thrust at and around u_eps,
+and extreme finite values. They go through ``tests/c/harness.c`` (a program, so the sanitizer runtime and
+valgrind do not have to be loaded into Python), and the results must equal, bit for bit, those of the plain
+build called through cffi: same source, same compiler, no FP contraction in ISO C mode.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pvtol_sym import codegen
+from pvtol_sym.params import Params
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _c_support as cs  # noqa: E402
+
+SAN_FLAGS = ("-fsanitize=address,undefined", "-fsanitize=float-divide-by-zero", "-fno-sanitize-recover=all",
+             "-fno-omit-frame-pointer", "-g")
+
+try:
+    codegen.find_compiler("gcc")
+except Exception:  # pragma: no cover - CI has gcc
+    pytest.skip("gcc is not installed", allow_module_level=True)
+
+
+def _edge_inputs() -> np.ndarray:
+    """(M, 32) records of the edge set."""
+    p0 = Params()
+    base = np.concatenate([
+        [p0.m, p0.J, p0.g, *p0.k_tra, *p0.k_alt, 1e-6 * p0.hover_thrust],
+        [0.3, -0.2, 1.1, 0.4, 0.25, -0.3, 1.2 * p0.hover_thrust, 0.7],
+        [-1.0, 1.5, 0.1, -0.1, 0.2, 0.05, 0.0, 0.01, 0.3, -0.2],
+        [0.5, -0.05],
+    ])
+    rows = [base]
+    for i in range(32):
+        for v in (np.nan, np.inf, -np.inf, 0.0, -1.0, 1e300, -1e300, 5e-324):
+            r = base.copy()
+            r[i] = v
+            rows.append(r)
+    eps = base[11]
+    for u in (0.0, eps, -eps, np.nextafter(eps, 1), np.nextafter(eps, 0), 2 * eps, 5e-324):
+        r = base.copy()
+        r[18] = u
+        rows.append(r)
+        r = r.copy()
+        r[11] = 0.0
+        rows.append(r)
+    rng = np.random.default_rng(99)
+    ext = rng.choice([1e-300, 1e-150, 1.0, 1e150, 1e300], size=(400, 32)) * rng.choice([-1.0, 1.0], (400, 32))
+    ext[:, 0:3] = np.abs(ext[:, 0:3])
+    ext[:, 11] = np.abs(ext[:, 11])
+    rows.extend(ext)
+    return np.array(rows)
+
+
+def _records(float_build: bool) -> np.ndarray:
+    smp = cs.random_samples(200, 500, seed=20261214)
+    rand = np.column_stack([smp.params, smp.state, smp.ref, smp.inp])
+    rec = np.vstack([rand, _edge_inputs()])
+    if float_build:  # values a float can hold (an out-of-range double -> float conversion is itself UB)
+        with np.errstate(over="ignore"):
+            rec = rec.astype(np.float32).astype(np.float64)
+    return rec
+
+
+def _run_harness(exe: Path, rec: np.ndarray, tmp: Path, wrapper: list[str] | None = None) -> np.ndarray:
+    data = np.concatenate([[float(len(rec)), cs.SENTINEL], rec.ravel()]).astype("<f8")
+    infile = tmp / "in.bin"
+    infile.write_bytes(data.tobytes())
+    with open(infile, "rb") as fin:
+        proc = subprocess.run([*(wrapper or []), str(exe)], stdin=fin, capture_output=True, check=False)
+    assert proc.returncode == 0, proc.stderr.decode(errors="replace")[-4000:]
+    out = np.frombuffer(proc.stdout, dtype="<f8")
+    assert out.size == 21 * len(rec)
+    return out.reshape(len(rec), 21)
+
+
+def _expected(c: cs.CLib, rec: np.ndarray) -> np.ndarray:
+    res = cs.call_batch(c, rec[:, :12], rec[:, 12:20], rec[:, 20:30], rec[:, 30:32])
+    return np.column_stack([res["codes"].astype(float), res["ctrl"], res["flat"], res["dyn"]])
+
+
+def _assert_same(got: np.ndarray, want: np.ndarray) -> None:
+    np.testing.assert_array_equal(got[:, :3], want[:, :3])
+    # Bitwise on the values (NaN never occurs in an output: errors leave the sentinel).
+    np.testing.assert_array_equal(got[:, 3:], want[:, 3:])
+
+
+@pytest.fixture(scope="module")
+def src(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("gen") / "c"
+    codegen.write_library(Params(), out)
+    return out
+
+
+def _sanitizers_work(tmp: Path) -> bool:
+    probe = tmp / "probe.c"
+    probe.write_text("int main(void) { return 0; }\n")
+    proc = subprocess.run(["gcc", *SAN_FLAGS, str(probe), "-o", str(tmp / "probe")], capture_output=True,
+                          check=False)
+    return proc.returncode == 0 and subprocess.run([str(tmp / "probe")], check=False).returncode == 0
+
+
+@pytest.mark.parametrize("float_build", [False, True], ids=["double", "float"])
+def test_sanitizers(src: Path, tmp_path: Path, float_build: bool) -> None:
+    if not _sanitizers_work(tmp_path):
+        pytest.skip("gcc here cannot build and run -fsanitize=address,undefined programs")
+    # The sanitizers are live: an out-of-bounds read in the same kind of build must be caught.
+    bad = tmp_path / "bad.c"
+    bad.write_text("#include <stdlib.h>\nint main(void) { volatile double *v = malloc(2 * sizeof *v);\n"
+                   "  double x = v[2]; free((void *)v); return (int)x; }\n")
+    subprocess.run(["gcc", *SAN_FLAGS, str(bad), "-o", str(tmp_path / "bad")], check=True, capture_output=True)
+    caught = subprocess.run([str(tmp_path / "bad")], capture_output=True, check=False)
+    assert caught.returncode != 0 and b"AddressSanitizer" in caught.stderr
+
+    define = ("-DPVTOL_FLOAT",) if float_build else ()
+    exe = codegen.compile_library(src, tmp_path / "harness_san", shared=False, extra_sources=[cs.HARNESS],
+                                  flags=(*codegen.STRICT_CFLAGS, *define, *SAN_FLAGS))
+    rec = _records(float_build)
+    plain = cs.build_and_load(src, tmp_path, float_build=float_build)
+    _assert_same(_run_harness(exe, rec, tmp_path), _expected(plain, rec))
+
+
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
+@pytest.mark.parametrize("float_build", [False, True], ids=["double", "float"])
+def test_valgrind_memcheck(src: Path, tmp_path: Path, float_build: bool) -> None:
+    define = ("-DPVTOL_FLOAT",) if float_build else ()
+    exe = codegen.compile_library(src, tmp_path / "harness", shared=False, extra_sources=[cs.HARNESS],
+                                  flags=(*codegen.STRICT_CFLAGS, *define, "-g"))
+    rec = _records(float_build)
+    wrapper = ["valgrind", "--tool=memcheck", "--error-exitcode=97", "--leak-check=full",
+               "--errors-for-leak-kinds=definite,indirect,possible", "-q"]
+    # memcheck is live: a branch on uninitialised heap memory must fail with its error status.
+    bad = tmp_path / "bad.c"
+    bad.write_text("#include <stdlib.h>\nint main(void) { double *v = malloc(2 * sizeof *v); int r = v[1] > 0;\n"
+                   "  free(v); return r ? 3 : 4; }\n")
+    subprocess.run(["gcc", "-O0", "-g", str(bad), "-o", str(tmp_path / "bad")], check=True, capture_output=True)
+    assert subprocess.run([*wrapper, str(tmp_path / "bad")], capture_output=True, check=False).returncode == 97
+    plain = cs.build_and_load(src, tmp_path, float_build=float_build)
+    _assert_same(_run_harness(exe, rec, tmp_path, wrapper), _expected(plain, rec))
