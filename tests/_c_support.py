@@ -133,6 +133,42 @@ def random_samples(n_vehicles: int, per_vehicle: int, seed: int) -> Samples:
     return Samples(params, state, ref, inp, veh, vehicles)
 
 
+# ------------------------------------------------------------------------------------------------ edge set
+
+
+def edge_records() -> Array:
+    """(M, 32) records (params 12, state 8, ref 10, input 2) of the edge set: NaN, +-inf, 0, -1, +-1e300
+    and the smallest denormal in every position; thrust at and around u_eps; 400 rows of extreme magnitudes.
+    """
+    p0 = Params()
+    base = np.concatenate([
+        [p0.m, p0.J, p0.g, *p0.k_tra, *p0.k_alt, 1e-6 * p0.hover_thrust],
+        [0.3, -0.2, 1.1, 0.4, 0.25, -0.3, 1.2 * p0.hover_thrust, 0.7],
+        [-1.0, 1.5, 0.1, -0.1, 0.2, 0.05, 0.0, 0.01, 0.3, -0.2],
+        [0.5, -0.05],
+    ])
+    rows = [base]
+    for i in range(32):
+        for v in (np.nan, np.inf, -np.inf, 0.0, -1.0, 1e300, -1e300, 5e-324):
+            r = base.copy()
+            r[i] = v
+            rows.append(r)
+    eps = base[11]
+    for u in (0.0, eps, -eps, np.nextafter(eps, 1), np.nextafter(eps, 0), 2 * eps, 5e-324):
+        r = base.copy()
+        r[18] = u
+        rows.append(r)
+        r = r.copy()
+        r[11] = 0.0
+        rows.append(r)
+    rng = np.random.default_rng(99)
+    ext = rng.choice([1e-300, 1e-150, 1.0, 1e150, 1e300], size=(400, 32)) * rng.choice([-1.0, 1.0], (400, 32))
+    ext[:, 0:3] = np.abs(ext[:, 0:3])
+    ext[:, 11] = np.abs(ext[:, 11])
+    rows.extend(ext)
+    return np.array(rows)
+
+
 # ------------------------------------------------------------------------------------------------ calling
 
 
@@ -196,7 +232,7 @@ def _sympy_model() -> tuple[list[sp.Expr], list[sp.Expr], list[sp.Expr], tuple[s
     """An independent SymPy derivation from eqs (4)-(6): differentiate, substitute, solve for [u'', tau]."""
     t = sp.Symbol("t")
     m, J, g = sp.symbols("m J g", positive=True)
-    X, Z, TH, U = (sp.Function(n)(t) for n in ("X", "Z", "TH", "U"))
+    TH, U = sp.Function("TH")(t), sp.Function("U")(t)
     xs = sp.symbols("x dx z dz th dth u du")
     x, dx, z, dz, th, dth, u, du = xs
     ddu, tau, v1, v2 = sp.symbols("ddu tau v1 v2")
@@ -250,11 +286,17 @@ def _abs_flat(m: Array, g: Array, s: Array) -> Array:
 def flat_scale(params: Array, state: Array) -> Array:
     """Term scale S of each flat-state component (see the module docstring)."""
     m, _, g, *_ = split_params(params)
-    return _abs_flat(m, g, state)
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflowing scale is inf: "no measure here"
+        return _abs_flat(m, g, state)
 
 
 def controller_scale(params: Array, state: Array, ref: Array) -> Array:
     """Term scale S of ``[u'', tau]``: the corrected eq (87) with every term made non-negative."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        return _controller_scale(params, state, ref)
+
+
+def _controller_scale(params: Array, state: Array, ref: Array) -> Array:
     m, J, g, kt, ka, _ = split_params(params)
     af = _abs_flat(m, g, state)
     ae = af + np.abs(ref[:, :8])
@@ -271,9 +313,10 @@ def controller_scale(params: Array, state: Array, ref: Array) -> Array:
 def dynamics_scale(params: Array, state: Array, inp: Array) -> Array:
     """Term scale S of the dynamics."""
     m, J, g, *_ = split_params(params)
-    af = _abs_flat(m, g, state)
-    return np.column_stack([af[:, 2], af[:, 4], af[:, 3], af[:, 5], np.abs(state[:, 5]),
-                            np.abs(inp[:, 1]) / J, np.abs(state[:, 7]), np.abs(inp[:, 0])])
+    with np.errstate(over="ignore", invalid="ignore"):
+        af = _abs_flat(m, g, state)
+        return np.column_stack([af[:, 2], af[:, 4], af[:, 3], af[:, 5], np.abs(state[:, 5]),
+                                np.abs(inp[:, 1]) / J, np.abs(state[:, 7]), np.abs(inp[:, 0])])
 
 
 def scaled_error(c: Array, r: Array, scale: Array) -> Array:

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import sys
 import threading
-from types import SimpleNamespace
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -21,7 +21,7 @@ from pvtol_sym import codegen, numeric
 from pvtol_sym.params import Params
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _c_support as cs  # noqa: E402
+import _c_support as cs
 
 OK, SINGULAR, NONFINITE, PARAM = 0, 1, 2, 3
 FUNCS = ("ctrl", "flat", "dyn")

@@ -21,7 +21,7 @@ from pvtol_sym import codegen
 from pvtol_sym.params import Params
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _c_support as cs  # noqa: E402
+import _c_support as cs
 
 SAN_FLAGS = ("-fsanitize=address,undefined", "-fsanitize=float-divide-by-zero", "-fno-sanitize-recover=all",
              "-fno-omit-frame-pointer", "-g")
@@ -32,41 +32,10 @@ except Exception:  # pragma: no cover - CI has gcc
     pytest.skip("gcc is not installed", allow_module_level=True)
 
 
-def _edge_inputs() -> np.ndarray:
-    """(M, 32) records of the edge set."""
-    p0 = Params()
-    base = np.concatenate([
-        [p0.m, p0.J, p0.g, *p0.k_tra, *p0.k_alt, 1e-6 * p0.hover_thrust],
-        [0.3, -0.2, 1.1, 0.4, 0.25, -0.3, 1.2 * p0.hover_thrust, 0.7],
-        [-1.0, 1.5, 0.1, -0.1, 0.2, 0.05, 0.0, 0.01, 0.3, -0.2],
-        [0.5, -0.05],
-    ])
-    rows = [base]
-    for i in range(32):
-        for v in (np.nan, np.inf, -np.inf, 0.0, -1.0, 1e300, -1e300, 5e-324):
-            r = base.copy()
-            r[i] = v
-            rows.append(r)
-    eps = base[11]
-    for u in (0.0, eps, -eps, np.nextafter(eps, 1), np.nextafter(eps, 0), 2 * eps, 5e-324):
-        r = base.copy()
-        r[18] = u
-        rows.append(r)
-        r = r.copy()
-        r[11] = 0.0
-        rows.append(r)
-    rng = np.random.default_rng(99)
-    ext = rng.choice([1e-300, 1e-150, 1.0, 1e150, 1e300], size=(400, 32)) * rng.choice([-1.0, 1.0], (400, 32))
-    ext[:, 0:3] = np.abs(ext[:, 0:3])
-    ext[:, 11] = np.abs(ext[:, 11])
-    rows.extend(ext)
-    return np.array(rows)
-
-
 def _records(float_build: bool) -> np.ndarray:
     smp = cs.random_samples(200, 500, seed=20261214)
     rand = np.column_stack([smp.params, smp.state, smp.ref, smp.inp])
-    rec = np.vstack([rand, _edge_inputs()])
+    rec = np.vstack([rand, cs.edge_records()])
     if float_build:  # values a float can hold (an out-of-range double -> float conversion is itself UB)
         with np.errstate(over="ignore"):
             rec = rec.astype(np.float32).astype(np.float64)

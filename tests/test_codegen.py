@@ -21,7 +21,7 @@ from pvtol_sym import casadi_model, codegen
 from pvtol_sym.params import Params
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _c_support as cs  # noqa: E402
+import _c_support as cs
 
 N_VEHICLES, PER_VEHICLE = 200, 500  # 1e5 samples
 TOL_DOUBLE = 1e-12
@@ -105,7 +105,7 @@ def test_library_files_and_api(gen_dir: Path) -> None:
     kernels = (gen_dir / "pvtol_casadi_kernels.h").read_text()
     statics = re.findall(r"^static .*$", kernels, flags=re.M)
     assert statics and all(re.match(r"static (int|casadi_real) casadi_\w+\(", s) for s in statics), statics
-    assert "CasADi " + ca.__version__ in kernels
+    assert "CasADi " + ca.CasadiMeta.version() in kernels
 
 
 def test_regeneration_is_byte_identical(gen_dir: Path, tmp_path: Path) -> None:
@@ -139,7 +139,8 @@ def test_kernel_shape_check_fails_loudly() -> None:
 def test_default_params_header(gen_dir: Path) -> None:
     text = (gen_dir / "pvtol_params_default.h").read_text()
     p = Params()
-    nums = [float(x) for x in re.findall(r"[-+]?\d+\.\d*(?:e[-+]?\d+)?", text.split("#define PVTOL_PARAMS_DEFAULT \\")[1])]
+    init = text.split("#define PVTOL_PARAMS_DEFAULT \\")[1]
+    nums = [float(x) for x in re.findall(r"[-+]?\d+\.\d*(?:e[-+]?\d+)?", init)]
     assert nums == [p.m, p.J, p.g, *p.k_tra, *p.k_alt, 1e-6 * (p.m * p.g)]
 
 

@@ -24,7 +24,7 @@
 #define PVTOL_N_KERNEL_PARAMS 11
 
 /* 1 if all n values are finite. No early exit, so the cost does not depend on the data. */
-static int pvtol_all_finite(const pvtol_real *v, int n) {
+static inline int pvtol_all_finite(const pvtol_real *v, int n) {
   int ok = 1;
   int i;
   for (i = 0; i < n; ++i) ok &= isfinite(v[i]) != 0;
@@ -32,7 +32,7 @@ static int pvtol_all_finite(const pvtol_real *v, int n) {
 }
 
 /* Check the whole parameter struct (every function does, whatever it uses) and pack the kernel vector. */
-static int pvtol_check_params(const pvtol_params *p, pvtol_real pv[PVTOL_N_KERNEL_PARAMS]) {
+static inline int pvtol_check_params(const pvtol_params *p, pvtol_real pv[PVTOL_N_KERNEL_PARAMS]) {
   int i;
   /* Written so that NaN fails: a comparison with NaN is false. */
   if (!(isfinite(p->m) && p->m > 0) || !(isfinite(p->J) && p->J > 0) || !(isfinite(p->g) && p->g > 0)) {

@@ -1,0 +1,82 @@
+"""The benchmark's baseline is the same law with the same guards, and ``pvtol-sym bench`` runs.
+
+The speed targets themselves are measured by ``pvtol-sym bench`` and recorded in docs/performance.md, not
+asserted here (timings on a shared CI machine are not a test).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pvtol_sym import bench, codegen
+from pvtol_sym.cli import main
+from pvtol_sym.params import Params
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _c_support as cs
+
+try:
+    codegen.find_compiler("gcc")
+except Exception:  # pragma: no cover - CI has gcc
+    pytest.skip("gcc is not installed", allow_module_level=True)
+
+
+def _hw_controller(c: cs.CLib, rec: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    ffi = c.ffi
+    ffi.cdef("int hw_controller(const pvtol_params *p, const double s[8], const double r[10], double out[2]);")
+    P, S, R = (np.ascontiguousarray(a) for a in (rec[:, :12], rec[:, 12:20], rec[:, 20:30]))
+    out = np.full((len(rec), 2), cs.SENTINEL)
+    codes = np.empty(len(rec), dtype=np.int64)
+    pp = ffi.cast("pvtol_params *", ffi.from_buffer(P))
+    ps, pr = (ffi.cast("double *", ffi.from_buffer(a)) for a in (S, R))
+    po = ffi.cast("double *", ffi.from_buffer(out, require_writable=True))
+    for i in range(len(rec)):
+        codes[i] = c.lib.hw_controller(pp + i, ps + 8 * i, pr + 10 * i, po + 2 * i)
+    return codes, out
+
+
+def test_handwritten_baseline_is_the_same_law_with_the_same_guards(tmp_path: Path) -> None:
+    src = tmp_path / "c"
+    codegen.write_library(Params(), src)
+    c = cs.build_and_load(src, tmp_path, flags=(str(bench.bench_sources() / "handwritten_controller.c"),))
+    smp = cs.random_samples(40, 500, seed=5)
+    rand = np.column_stack([smp.params, smp.state, smp.ref, smp.inp])
+    rec = np.vstack([rand, cs.edge_records()])
+    codes, out = _hw_controller(c, rec)
+    lib = cs.call_batch(c, rec[:, :12], rec[:, 12:20], rec[:, 20:30], rec[:, 30:32])
+    np.testing.assert_array_equal(codes, lib["codes"][:, 0])
+    ok = codes == 0
+    scale = cs.controller_scale(rec[ok, :12], rec[ok, 12:20], rec[ok, 20:30])
+    assert np.all(cs.scaled_error(out[ok], lib["ctrl"][ok], scale) <= 1e-12)
+    assert np.all(out[~ok] == cs.SENTINEL)
+
+
+def test_bench_runs_and_reports(capsys: pytest.CaptureFixture[str]) -> None:
+    res = bench.run(Params(), calls=2000, repeats=1, py_calls=3)
+    timings = res["timings"]
+    assert isinstance(timings, list) and len(timings) == 7
+    assert all(t.min_ns > 0 and t.median_ns >= t.min_ns for t in timings)
+    text = bench.format_report(res)
+    for needle in ("generated / hand-written (double)", "numpy / generated", "machine:"):
+        assert needle in text
+    assert float(res["check"]) < 1e-12  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("args", [["--repeats", "0"], ["--repeats", "500"], ["--calls", "x"], ["--mass", "0"]])
+def test_bench_bad_input_is_one_line_and_status_2(args: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exc:
+        sys.exit(main(["bench", *args]))
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("pvtol-sym: error:")
+
+
+def test_codegen_bad_input_writes_nothing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "c"
+    assert main(["codegen", "--out", str(out), "--gains-alt", "1,2,3"]) == 2
+    assert not out.exists()
+    assert capsys.readouterr().err.count("\n") == 1
