@@ -10,7 +10,9 @@ Measured in one run, on the same inputs:
 
 Targets (issue 3): generated within 1.10x of hand-written, and at least 300x faster than numpy. Each time is
 the minimum over repeats (the least disturbed by other processes on a shared machine); medians are printed
-too. The C sources live in the source checkout (``benchmarks/c``), so this command needs one.
+too; the generated/hand-written ratio is the median over repeats of the ratio of two adjacent timing windows
+(a change of load on a shared machine hits both alike), with the ratio of the minima printed beside it. The C
+sources live in the source checkout (``benchmarks/c``), so this command needs one.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ __all__ = [
     "MAX_REPEATS",
     "TARGET_NUMPY_SPEEDUP",
     "TARGET_RATIO_HANDWRITTEN",
+    "BenchResult",
     "Timing",
     "bench_sources",
     "format_report",
@@ -44,7 +47,7 @@ __all__ = [
 TARGET_RATIO_HANDWRITTEN = 1.10
 TARGET_NUMPY_SPEEDUP = 300.0
 #: The most repeats bench_main.c keeps.
-MAX_REPEATS = 101
+MAX_REPEATS = 1001
 
 
 @dataclass(frozen=True)
@@ -91,6 +94,8 @@ def _c_timings(p: Params, calls: int, repeats: int, cc: str | None, float_build:
         parts = line.split()
         if parts[0] == "check":
             check = float(parts[1])
+        elif parts[0] == "paired_ratio":
+            timings["paired_ratio"] = Timing("paired_ratio", float(parts[1]), float(parts[1]))
         else:
             timings[parts[0]] = Timing(parts[0], float(parts[1]), float(parts[2]))
     return timings, check
@@ -125,9 +130,43 @@ def _machine(cc: str | None) -> str:
             f"Python {platform.python_version()}")
 
 
-def run(p: Params, *, calls: int = 2_000_000, repeats: int = 7, cc: str | None = None,
-        py_calls: int = 2000) -> dict[str, object]:
-    """Measure every variant; returns the timings, ratios and the machine description."""
+@dataclass(frozen=True)
+class BenchResult:
+    """Everything ``pvtol-sym bench`` measured.
+
+    Attributes
+    ----------
+    timings : list of Timing
+        Generated and hand-written C (double, float), the empty-call loop overhead, the CasADi Function from
+        Python and the numpy reference, in that order.
+    ratio_handwritten, ratio_handwritten_float : float
+        Generated / hand-written: median over repeats of the ratio of two adjacent windows.
+    ratio_handwritten_min : float
+        Generated / hand-written from the minima (double).
+    speedup_numpy, speedup_casadi : float
+        numpy reference and CasADi-from-Python time over the generated C time (minima).
+    check, check_float : float
+        max |generated - hand-written| / (1 + |hand-written|) over the benchmark's inputs.
+    machine : str
+    calls, repeats : int
+    """
+
+    timings: list[Timing]
+    ratio_handwritten: float
+    ratio_handwritten_float: float
+    ratio_handwritten_min: float
+    speedup_numpy: float
+    speedup_casadi: float
+    check: float
+    check_float: float
+    machine: str
+    calls: int
+    repeats: int
+
+
+def run(p: Params, *, calls: int = 50_000, repeats: int = 201, cc: str | None = None,
+        py_calls: int = 2000, py_repeats: int = 7) -> BenchResult:
+    """Measure every variant (see the module docstring)."""
     rng = np.random.default_rng(0)
     s = numeric.hover_state(p) + rng.uniform(-0.1, 0.1, 8)
     r = numeric.hover_reference(-1.0, 1.5)
@@ -142,53 +181,53 @@ def run(p: Params, *, calls: int = 2_000_000, repeats: int = 7, cc: str | None =
         Timing("generated C (float)", c_float["generated"].min_ns, c_float["generated"].median_ns),
         Timing("hand-written C (float)", c_float["handwritten"].min_ns, c_float["handwritten"].median_ns),
         Timing("empty C call (loop overhead)", c_double["empty"].min_ns, c_double["empty"].median_ns),
-        _py_timing("CasADi Function from Python", lambda: f(s, r, pv), py_calls, repeats),
-        _py_timing("numpy reference (numeric.control)", lambda: numeric.control(p, s, r), py_calls, repeats),
+        _py_timing("CasADi Function from Python", lambda: f(s, r, pv), py_calls, py_repeats),
+        _py_timing("numpy reference (numeric.control)", lambda: numeric.control(p, s, r), py_calls, py_repeats),
     ]
     gen = timings[0].min_ns
-    return {
-        "timings": timings,
-        "ratio_handwritten": gen / timings[1].min_ns,
-        "ratio_handwritten_float": timings[2].min_ns / timings[3].min_ns,
-        "speedup_casadi": timings[5].min_ns / gen,
-        "speedup_numpy": timings[6].min_ns / gen,
-        "check": max(check, 0.0),
-        "check_float": max(check_f, 0.0),
-        "machine": _machine(cc),
-        "calls": calls,
-        "repeats": repeats,
-    }
+    return BenchResult(
+        timings=timings,
+        ratio_handwritten=c_double["paired_ratio"].min_ns,
+        ratio_handwritten_float=c_float["paired_ratio"].min_ns,
+        ratio_handwritten_min=gen / timings[1].min_ns,
+        speedup_numpy=timings[6].min_ns / gen,
+        speedup_casadi=timings[5].min_ns / gen,
+        check=check,
+        check_float=check_f,
+        machine=_machine(cc),
+        calls=calls,
+        repeats=repeats,
+    )
 
 
-def format_report(res: dict[str, object]) -> str:
+def format_report(res: BenchResult) -> str:
     """The table ``pvtol-sym bench`` prints."""
-    timings = res["timings"]
-    assert isinstance(timings, list)
-    gen = timings[0].min_ns
+    gen = res.timings[0].min_ns
     lines = [
-        f"machine: {res['machine']}",
-        f"C loop: {res['calls']} calls x {res['repeats']} repeats over 256 inputs; Python: per single-state call",
+        f"machine: {res.machine}",
+        f"C loop: {res.calls} calls x {res.repeats} repeats over 256 inputs; Python: per single-state call",
         "",
         f"{'variant':<36} {'ns/call (min)':>14} {'median':>10} {'/ generated':>12}",
     ]
-    for t in timings:
+    for t in res.timings:
         lines.append(f"{t.name:<36} {t.min_ns:>14.1f} {t.median_ns:>10.1f} {t.min_ns / gen:>12.2f}")
-    rh, rn = float(res["ratio_handwritten"]), float(res["speedup_numpy"])  # type: ignore[arg-type]
+    rh, rn = res.ratio_handwritten, res.speedup_numpy
     lines += [
         "",
-        f"generated / hand-written (double): {rh:.3f}  (target <= {TARGET_RATIO_HANDWRITTEN:.2f}: "
+        f"generated / hand-written (double): {rh:.3f} median of paired windows, {res.ratio_handwritten_min:.3f} "
+        f"of the minima (target <= {TARGET_RATIO_HANDWRITTEN:.2f}: "
         f"{'met' if rh <= TARGET_RATIO_HANDWRITTEN else 'NOT met'})",
-        f"generated / hand-written (float):  {float(res['ratio_handwritten_float']):.3f}",  # type: ignore[arg-type]
-        f"numpy / generated:                 {rn:.0f}x  (target >= {TARGET_NUMPY_SPEEDUP:.0f}x: "
+        f"generated / hand-written (float):  {res.ratio_handwritten_float:.3f} median of paired windows",
+        f"numpy / generated:                 {rn:.0f}x (target >= {TARGET_NUMPY_SPEEDUP:.0f}x: "
         f"{'met' if rn >= TARGET_NUMPY_SPEEDUP else 'NOT met'})",
-        f"CasADi Function / generated:       {float(res['speedup_casadi']):.0f}x",  # type: ignore[arg-type]
-        f"max |generated - hand-written| / (1 + |hand-written|) on the inputs: {res['check']:.2g} (double), "
-        f"{res['check_float']:.2g} (float)",
+        f"CasADi Function / generated:       {res.speedup_casadi:.0f}x",
+        f"max |generated - hand-written| / (1 + |hand-written|) on the inputs: {res.check:.2g} (double), "
+        f"{res.check_float:.2g} (float)",
     ]
     return "\n".join(lines)
 
 
-def main(p: Params, *, calls: int = 2_000_000, repeats: int = 7, cc: str | None = None) -> int:
+def main(p: Params, *, calls: int = 50_000, repeats: int = 201, cc: str | None = None) -> int:
     """Entry point of ``pvtol-sym bench``: print the table. Exit status 0 once measured, targets met or not.
 
     Raises

@@ -125,8 +125,8 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     commands["codegen"] = _cmd_codegen
 
     b = sub.add_parser("bench", help="time the generated C controller against hand-written C, CasADi and numpy")
-    b.add_argument("--calls", type=_positive_int, default=2_000_000, help="C calls per timing (default %(default)s)")
-    b.add_argument("--repeats", type=_positive_int, default=7, help="timings per variant (default %(default)s)")
+    b.add_argument("--calls", type=_positive_int, default=50_000, help="C calls per timing (default %(default)s)")
+    b.add_argument("--repeats", type=_positive_int, default=201, help="timings per variant (default %(default)s)")
     b.add_argument("--cc", default=None, help="C compiler (default: cc, gcc or clang on PATH)")
     _add_params(b)
     commands["bench"] = _cmd_bench

@@ -56,17 +56,18 @@ def test_handwritten_baseline_is_the_same_law_with_the_same_guards(tmp_path: Pat
 
 
 def test_bench_runs_and_reports(capsys: pytest.CaptureFixture[str]) -> None:
-    res = bench.run(Params(), calls=2000, repeats=1, py_calls=3)
-    timings = res["timings"]
-    assert isinstance(timings, list) and len(timings) == 7
-    assert all(t.min_ns > 0 and t.median_ns >= t.min_ns for t in timings)
+    res = bench.run(Params(), calls=2000, repeats=3, py_calls=3, py_repeats=1)
+    assert len(res.timings) == 7
+    assert all(t.min_ns > 0 and t.median_ns >= t.min_ns for t in res.timings)
+    assert res.ratio_handwritten > 0 and res.speedup_numpy > 0
     text = bench.format_report(res)
     for needle in ("generated / hand-written (double)", "numpy / generated", "machine:"):
         assert needle in text
-    assert float(res["check"]) < 1e-12  # type: ignore[arg-type]
+    # The two C implementations agree on the benchmark's own inputs, so they time the same computation.
+    assert res.check < 1e-12 and res.check_float < 1e-5
 
 
-@pytest.mark.parametrize("args", [["--repeats", "0"], ["--repeats", "500"], ["--calls", "x"], ["--mass", "0"]])
+@pytest.mark.parametrize("args", [["--repeats", "0"], ["--repeats", "5000"], ["--calls", "x"], ["--mass", "0"]])
 def test_bench_bad_input_is_one_line_and_status_2(args: list[str], capsys: pytest.CaptureFixture[str]) -> None:
     with pytest.raises(SystemExit) as exc:
         sys.exit(main(["bench", *args]))

@@ -4,7 +4,8 @@
  * Both are called through the same function pointer from the same loop, on 256 distinct states and
  * references near the paper's manoeuvre (so branch predictors and caches see the same thing), with the
  * order alternating between repeats. Prints, per variant, "name min_ns median_ns" (ns per call), then
- * "check <max |generated - hand-written|>" over the 256 inputs.
+ * "paired_ratio <median over repeats of generated/hand-written in adjacent windows>" and
+ * "check <max |generated - hand-written| / (1 + |hand-written|)>" over the 256 inputs.
  */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
@@ -20,7 +21,7 @@ int hw_controller(const pvtol_params *p, const pvtol_real s[8], const pvtol_real
 typedef int (*controller_fn)(const pvtol_params *, const pvtol_real *, const pvtol_real *, pvtol_real *);
 
 #define N_INPUTS 256
-#define MAX_REPEATS 101
+#define MAX_REPEATS 1001
 
 static pvtol_real states[N_INPUTS][8];
 static pvtol_real refs[N_INPUTS][10];
@@ -69,6 +70,7 @@ int main(int argc, char **argv) {
   const controller_fn fns[3] = {pvtol_controller, hw_controller, empty_controller};
   const pvtol_params p = PVTOL_PARAMS_DEFAULT;
   double times[3][MAX_REPEATS];
+  double ratios[MAX_REPEATS];
   double sink = 0, maxdiff = 0;
   unsigned long seed = 12345;
   long calls;
@@ -103,10 +105,14 @@ int main(int argc, char **argv) {
       times[v][j] = time_once(fns[v], &p, calls, &sink);
     }
   }
+  /* Paired ratios of adjacent windows: a load change on a shared machine hits both alike. */
+  for (j = 0; j < repeats; ++j) ratios[j] = times[0][j] / times[1][j];
+  qsort(ratios, (size_t)repeats, sizeof ratios[0], cmp);
   for (k = 0; k < 3; ++k) {
     qsort(times[k], (size_t)repeats, sizeof times[k][0], cmp);
     printf("%s %.4f %.4f\n", names[k], times[k][0], times[k][repeats / 2]);
   }
+  printf("paired_ratio %.4f\n", ratios[repeats / 2]);
   printf("check %.3g\n", maxdiff);
   return sink == 42.0 ? 1 : 0; /* use sink so the loops cannot be removed */
 }
