@@ -229,3 +229,38 @@ def test_float_build_accuracy(clib_float: cs.CLib, samples: cs.Samples) -> None:
     for k in KEYS:
         worst = float(np.max(np.abs(res[k] - ref[k]) / scale[k]))
         assert worst <= TOL_FLOAT_ABS, f"float build ({k}): |c - r| / S = {worst:.3g}"
+
+
+def test_error_against_exact_arithmetic(c_results: dict[str, np.ndarray], samples: cs.Samples,
+                                        scales: dict[str, np.ndarray]) -> None:
+    # The SymPy derivation evaluated with 40-digit mpmath on the same double inputs is exact for our
+    # purpose: the C controller's own rounding error must be a few eps S (bound ~20 eps S = 4.4e-15 S).
+    import mpmath
+    import sympy as sp
+
+    ctrl, _, _, syms = cs._sympy_model()
+    f = sp.lambdify(syms, ctrl, modules="mpmath")
+    idx = np.random.default_rng(3).choice(len(samples), 300, replace=False)
+    worst = 0.0
+    with mpmath.workdps(40):
+        for i in idx:
+            args = [mpmath.mpf(float(v)) for v in
+                    (*samples.state[i], *samples.ref[i], *samples.params[i, :11], *samples.inp[i])]
+            exact = np.array([float(v) for v in f(*args)])
+            worst = max(worst, float(np.max(np.abs(c_results["ctrl"][i] - exact) / scales["ctrl"][i])))
+    print(f"C controller vs 40-digit arithmetic: max |c - exact| / S = {worst:.3g}")
+    assert worst <= 20 * np.finfo(float).eps, worst
+
+
+def test_stage_in_the_pipeline(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # The "c" stage inside generate.regenerate, run alone (the other stages belong to other modules).
+    from pvtol_sym import generate
+
+    monkeypatch.setattr(generate, "stages", lambda: [generate.Stage("c", codegen.run_stage)])
+    out = tmp_path / "generated"
+    lines = generate.regenerate(out, Params(), log=lambda _: None)
+    assert len(lines) == 1 and lines[0].startswith("c ")
+    manifest = (out / "MANIFEST.json").read_text()
+    for name in codegen.LIBRARY_FILES:
+        assert (out / "c" / name).is_file()
+        assert f'"c/{name}"' in manifest
