@@ -278,12 +278,29 @@ def library_sources(p: Params) -> dict[str, str]:
 
 
 def write_library(p: Params, target: Path) -> list[Path]:
-    """Write the library into ``target`` (replaced whole and atomically). Returns the files written."""
+    """Write the library into ``target`` (replaced whole and atomically). Returns the files written.
+
+    Raises
+    ------
+    InputError
+        If ``target`` exists and is not a folder holding only the library (so that ``--out .`` cannot wipe a
+        working directory), or cannot be written.
+    """
     target = Path(target)
+    if target.exists() or target.is_symlink():
+        if not target.is_dir() or target.is_symlink():
+            raise InputError(f"--out {target}: exists and is not a folder")
+        others = sorted(e.name for e in target.iterdir() if e.name not in LIBRARY_FILES)
+        if others:
+            raise InputError(f"--out {target}: folder holds other files ({', '.join(others[:3])}"
+                             f"{', ...' if len(others) > 3 else ''}); refusing to replace it")
     sources = library_sources(p)
-    with atomic_dir(target) as tmp:
-        for name in LIBRARY_FILES:
-            (tmp / name).write_bytes(sources[name].encode("utf-8"))
+    try:
+        with atomic_dir(target) as tmp:
+            for name in LIBRARY_FILES:
+                (tmp / name).write_bytes(sources[name].encode("utf-8"))
+    except OSError as exc:
+        raise InputError(f"--out {target}: cannot write ({exc.strerror or exc})") from None
     return [target / name for name in LIBRARY_FILES]
 
 

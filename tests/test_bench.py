@@ -81,3 +81,19 @@ def test_codegen_bad_input_writes_nothing(tmp_path: Path, capsys: pytest.Capture
     assert main(["codegen", "--out", str(out), "--gains-alt", "1,2,3"]) == 2
     assert not out.exists()
     assert capsys.readouterr().err.count("\n") == 1
+
+
+def test_codegen_refuses_to_replace_a_foreign_folder(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    (tmp_path / "notes.txt").write_text("mine")
+    assert main(["codegen", "--out", str(tmp_path)]) == 2
+    assert (tmp_path / "notes.txt").read_text() == "mine"
+    assert "refusing" in capsys.readouterr().err
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    assert main(["codegen", "--out", str(afile)]) == 2
+    assert afile.read_text() == "x"
+    # Its own output it replaces, of course.
+    lib = tmp_path / "lib"
+    assert main(["codegen", "--out", str(lib)]) == 0
+    assert main(["codegen", "--out", str(lib)]) == 0
+    assert sorted(f.name for f in lib.iterdir()) == sorted(codegen.LIBRARY_FILES)
