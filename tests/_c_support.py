@@ -56,13 +56,15 @@ class CLib:
         return "float" if self.real is np.float32 else "double"
 
 
-def build_and_load(src: Path, out_dir: Path, *, float_build: bool = False, flags: tuple[str, ...] = ()) -> CLib:
-    """Compile the library in ``src`` with the strict flags into ``out_dir`` and bind it with cffi."""
+def build_and_load(src: Path, out_dir: Path, *, float_build: bool = False, extra_sources: tuple[Path, ...] = ()
+                   ) -> CLib:
+    """Compile the library in ``src`` (plus ``extra_sources``) with the strict flags and bind it with cffi."""
     import cffi
 
     define = ("-DPVTOL_FLOAT",) if float_build else ()
     name = "libpvtol_float.so" if float_build else "libpvtol.so"
-    so = codegen.compile_library(src, out_dir / name, flags=(*codegen.STRICT_CFLAGS, *define, *flags))
+    so = codegen.compile_library(src, out_dir / name, flags=(*codegen.STRICT_CFLAGS, *define),
+                                 extra_sources=extra_sources)
     # Bind from the real header (preprocessed), so the binding cannot drift from the declarations.
     cdef = subprocess.run(
         ["gcc", "-E", "-P", *define, "-x", "c", str(src / "pvtol_controller.h")],
