@@ -117,3 +117,23 @@ def test_valgrind_memcheck(src: Path, tmp_path: Path, float_build: bool) -> None
     assert subprocess.run([*wrapper, str(tmp_path / "bad")], capture_output=True, check=False).returncode == 97
     plain = cs.build_and_load(src, tmp_path, float_build=float_build)
     _assert_same(_run_harness(exe, rec, tmp_path, wrapper), _expected(plain, rec))
+
+
+@pytest.mark.parametrize("opt", [("-O0",), ("-Os",), ("-O3", "-march=native")], ids=["O0", "Os", "O3-native"])
+def test_other_optimisation_levels(src: Path, tmp_path: Path, opt: tuple[str, ...]) -> None:
+    # Firmware builds use other flags: the guards and results must not depend on the optimiser. ISO C mode
+    # keeps FP contraction off, but -march=native may change libm paths, so this compares with the error
+    # measure, not bit for bit.
+    flags = (*(f for f in codegen.STRICT_CFLAGS if f != "-O2"), *opt)
+    exe = codegen.compile_library(src, tmp_path / "harness", shared=False, extra_sources=[cs.HARNESS], flags=flags)
+    rec = _records(False)
+    got = _run_harness(exe, rec, tmp_path)
+    want = _expected(cs.build_and_load(src, tmp_path), rec)
+    np.testing.assert_array_equal(got[:, :3], want[:, :3])
+    ok = got[:, 0] == 0
+    P, S, R = rec[ok, :12], rec[ok, 12:20], rec[ok, 20:30]
+    with np.errstate(all="ignore"):
+        scale = cs.controller_scale(P, S, R)
+    err = cs.scaled_error(got[ok, 3:5], want[ok, 3:5], scale)
+    assert np.all((err <= 1e-12) | ~np.isfinite(scale))
+    assert np.all(got[~ok, 3:5] == cs.SENTINEL)
