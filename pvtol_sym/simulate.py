@@ -128,8 +128,11 @@ def simulate(
     def rhs(t: float, s: Array) -> Array:
         return numeric.dynamics(p, s, law(s, ref(t)))
 
+    sign = float(np.sign(s0[6]))
+
     def near_zero(t: float, s: Array) -> float:
-        return abs(s[6]) - eps
+        # Signed, not |u|: u can pass through zero within one step, and |u| - eps would not change sign.
+        return sign * s[6] - eps
 
     near_zero.terminal = True  # type: ignore[attr-defined]
     near_zero.direction = -1  # type: ignore[attr-defined]
