@@ -189,11 +189,13 @@ def _lyapunov_claim(eq: PrintedEquation, gains: tuple[float, ...], channel: str)
 
 
 def _gains_claim(eq: PrintedEquation, p: Params) -> Claim:
-    printed = [str(v) for v in eq.extra["gains"]]  # type: ignore[union-attr]
+    gains = eq.extra["gains"]
+    assert isinstance(gains, list)
+    printed = [str(v) for v in gains]
     ks = [sp.Rational(v) for v in printed]
     stable = _routh_hurwitz(ks)
-    poles = np.roots([1.0, *[float(k) for k in ks[::-1]]])
-    poles = np.array(sorted(poles, key=lambda z: (z.real, z.imag)))
+    roots = np.roots([1.0, *[float(k) for k in ks[::-1]]]).astype(np.complex128)
+    poles = np.array(sorted(roots, key=lambda z: (z.real, z.imag)), dtype=np.complex128)
     status = "confirmed" if stable else "refuted"
     same = tuple(float(k) for k in ks) == PAPER_GAINS
     detail = (
@@ -224,8 +226,8 @@ def _region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> l
         f"Read in the error coordinates of eq (49) (Delta xi_alt, the error from hover), the ball ||e|| < g lies in "
         f"the half-space z'' + g > 0 where u != 0 (distance from the origin to its boundary: {instant_radius:.6g} "
         f">= {r76:.6g}), so it is a set of non-zero thrust at the initial instant. Read literally with xi_alt of "
-        f"the shifted state (xi_alt,3 = z'' + g), the hover equilibrium has ||xi_alt*|| = {np.linalg.norm(hover_alt):g} "
-        f"= g and is not inside Omega. Invariance is Theorem 3.",
+        f"the shifted state (xi_alt,3 = z'' + g), the hover equilibrium has ||xi_alt*|| = "
+        f"{np.linalg.norm(hover_alt):g} = g and is not inside Omega. Invariance is Theorem 3.",
     ))
 
     ud = sp.Symbol("ud", real=True)
@@ -252,32 +254,39 @@ def _region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> l
 
     for thm, radius, ref, law_eq in (("thm3", r76, numeric.hover_reference(0.0, 0.0), "42"),
                                      ("thm4", r82, ref4, "60")):
-        r0 = 0.5 * (exact_radius + radius)  # halfway between the exact limit and the claimed radius
-        e0, _ = altitude.worst_initial_error(p, r0)
-        xi0 = ref[:8].copy()
-        xi0[1::2] += e0
-        s0 = numeric.flat_state_inverse(p, xi0)
-        t_lin = _first_crossing(p, e0, b)
-        cx = _counterexample(p, s0, ref, 25.0, "corrected",
-                             f"initial altitude error {np.round(e0, 6).tolist()} (norm {r0:.6g} < {radius:.6g}), "
-                             f"translation at rest; the linear error dynamics reach z'' = -g at t = {t_lin:.6g} s")
-        refuted = bool(cx["singularity_reached"]) and radius > exact_radius
         eqno = "76" if thm == "thm3" else "82"
-        detail = (
+        limit = (
             f"The largest ball of initial altitude errors whose trajectories keep z'' + g > 0 (u != 0) has radius "
-            f"g / sup_t ||c^T exp(A_cl t)|| = {b:g} / {peak.gain:.9g} = {exact_radius:.9g} (peak at t = {peak.t:.6g} s); "
-            f"the claimed radius is {radius:.6g} ({radius / exact_radius:.4g} x the limit). Counterexample found by "
-            f"maximising the overshoot over the ball of radius {r0:.6g}; replayed in the nonlinear closed loop "
-            f"(control law {law_eq} in its corrected form): "
-            + (f"the thrust reaches the singularity at t = {cx['t_fail']} s (linear prediction {t_lin:.6g} s)."
-               if cx["singularity_reached"] else "the thrust did not reach the singularity in 25 s.")
-            + " The proof's flaw is eq (80): a level set of V_alt is bounded by sqrt(lambda_max/lambda_min) ||e_0||, "
-              "not by ||e_0||, so the norm of the error can grow."
+            f"g / sup_t ||c^T exp(A_cl t)|| = {b:g} / {peak.gain:.9g} = {exact_radius:.9g} (peak at t = "
+            f"{peak.t:.6g} s); the claimed radius is {radius:.6g} ({radius / exact_radius:.4g} x the limit)."
         )
+        cx = None
+        if radius > exact_radius:
+            r0 = 0.5 * (exact_radius + radius)  # halfway between the exact limit and the claimed radius
+            e0, _ = altitude.worst_initial_error(p, r0)
+            xi0 = ref[:8].copy()
+            xi0[1::2] += e0
+            s0 = numeric.flat_state_inverse(p, xi0)
+            t_lin = _first_crossing(p, e0, b)
+            cx = _counterexample(p, s0, ref, 25.0, "corrected",
+                                 f"initial altitude error {np.round(e0, 6).tolist()} (norm {r0:.6g} < {radius:.6g}), "
+                                 f"translation at rest; the linear error dynamics reach z'' = -g at t = {t_lin:.6g} s")
+            detail = (
+                f"{limit} Counterexample found by maximising the overshoot over the ball of radius {r0:.6g}; "
+                f"replayed in the nonlinear closed loop (control law {law_eq} in its corrected form): "
+                + (f"the thrust reaches the singularity at t = {cx['t_fail']} s (linear prediction {t_lin:.6g} s)."
+                   if cx["singularity_reached"] else "the thrust did not reach the singularity in 25 s.")
+                + " The proof's flaw is eq (80): a level set of V_alt bounds ||e(t)|| by sqrt(lambda_max/lambda_min)"
+                  " ||e_0||, not by ||e_0||, so the norm of the error can grow."
+            )
+            refuted = bool(cx["singularity_reached"])
+        else:
+            detail = f"{limit} Every trajectory from the claimed ball keeps the thrust positive for these gains."
+            refuted = False
         out.append(Claim(
-            thm, "theorem", "refuted" if refuted else "confirmed",
+            thm, "theorem", "refuted" if refuted else ("confirmed" if cx is None else "unverified"),
             rf"\text{{Theorem {3 if thm == 'thm3' else 4}: region (" + eqno + r") avoids } u = 0",
-            f"exact limit radius {exact_radius:.9g} < claimed {radius:.6g}",
+            f"exact limit radius {exact_radius:.9g} vs claimed {radius:.6g}",
             detail, cx if refuted else None, "Theorem 3" if thm == "thm3" else "Theorem 4",
         ))
     return out
@@ -325,7 +334,8 @@ def _cor2(eq24: Claim) -> Claim:
         vals[STATE[6]] = sp.Rational(int(rng.uniform(0.1, 40) * 1000), 1000)
         vals.update({m: sp.Rational(9, 5), g: sp.Rational(981, 100)})
         flat = d.T.subs(vals)
-        inv = d.Tinv.subs(dict(zip(d.flat_symbols, flat, strict=True))).subs({m: sp.Rational(9, 5), g: sp.Rational(981, 100)})
+        inv = d.Tinv.subs(dict(zip(d.flat_symbols, flat, strict=True))).subs(
+            {m: sp.Rational(9, 5), g: sp.Rational(981, 100)})
         worst = max(worst, max(abs(float(sp.N(inv[i] - vals[STATE[i]], 40))) for i in range(8)))
     ok2 = worst < 1e-30
     status = "confirmed" if ok1 and ok2 else "refuted"
@@ -405,7 +415,7 @@ def _thm2(p: Params) -> Claim:
     return Claim(
         "thm2", "theorem", status,
         r"u_l = -K[\xi - \xi_d - \gamma_u] \Rightarrow \xi \to \xi^* = \xi_d + [0_5; g; 0_2]",
-        rf"\dot e = (A - BK) e + B\,[x_d^{{(4)}}, z_d^{{(4)}}]^T",
+        r"\dot e = (A - BK) e + B\,[x_d^{(4)}, z_d^{(4)}]^T",
         f"Derived error dynamics: e' = (A - BK) e + B [x_d'''', z_d'''']: the extra term is {latex(residual.T)}^T, "
         f"so the error converges to 0 only under assumption (55) xi_d' = A xi_d, i.e. x_d'''' = z_d'''' = 0 "
         f"(polynomial references of degree <= 3); with the fourth derivatives fed forward it converges for any "
@@ -465,8 +475,8 @@ def _verify_cached(p: Params) -> tuple[Claim, ...]:
             lit = simulate(p, numeric.hover_state(p), numeric.hover_reference(-1.0, 1.5), 25.0,
                            control=printed_law("eq24+eq87"))
             detail += (
-                f" The printed E^-1 has +J cos(theta)/u in row 2, column 1; eq (21) (confirmed) has -J cos(theta)/u. "
-                f"Flying the paper's own Section 4 scenario with (87) as printed: "
+                " The printed E^-1 has +J cos(theta)/u in row 2, column 1; eq (21) (confirmed) has -J cos(theta)/u. "
+                "Flying the paper's own Section 4 scenario with (87) as printed: "
                 + (f"the thrust reaches u = 0 at t = {cx['t_fail']} s." if cx["singularity_reached"]
                    else "no singularity in 25 s.")
                 + " With (24) as printed feeding (87): "
@@ -476,8 +486,8 @@ def _verify_cached(p: Params) -> tuple[Claim, ...]:
     claims["eq39"] = _lyapunov_claim(eqs["eq39"], p.k_alt, "altitude")
     claims["eq40"] = _lyapunov_claim(eqs["eq40"], p.k_tra, "translation")
     claims["eq88"] = _gains_claim(eqs["eq88"], p)
-    for c in _region_claims(p, eqs["eq76"], eqs["eq82"]):
-        claims[c.id] = c
+    for rc in _region_claims(p, eqs["eq76"], eqs["eq82"]):
+        claims[rc.id] = rc
     claims["cor1"] = _cor1(claims["eq19"])
     claims["cor2"] = _cor2(claims["eq24"])
     claims["thm1"] = _thm1(p, claims)

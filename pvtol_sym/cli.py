@@ -57,7 +57,7 @@ def _cmd_all(args: argparse.Namespace) -> int:
     out = Path(args.out)
     print(f"regenerating {out}/ ...")
     regenerate(out, p)
-    from pvtol_sym.claims import verify_all, summary_table
+    from pvtol_sym.claims import summary_table, verify_all
 
     print()
     print(summary_table(verify_all(p), brief=True))

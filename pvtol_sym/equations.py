@@ -26,8 +26,8 @@ from pvtol_sym.model import FLAT_SYMBOLS, GAIN_SYMBOLS, REF_SYMBOLS, STATE, J, m
 from pvtol_sym.paper import PrintedEquation, printed_equations
 
 __all__ = [
-    "Comparison",
     "LATEX_NAMES",
+    "Comparison",
     "compare_equation",
     "derived_quantities",
     "equal",
@@ -96,7 +96,6 @@ def derived_quantities(reading: str) -> dict[str, sp.Expr | sp.MatrixBase]:
     r: Reading = d.readings[reading]
     xi = r.T
     ref = d.ref
-    fs = FLAT_SYMBOLS
     mx4, mz4 = d.mx4_th2, d.mz4_th2
     a_tra = r.A[0::2, 0::2]
     xi_d_flat = _flat_map_at(d, {x: REF_SYMBOLS["xd0"], x1: REF_SYMBOLS["xd1"], z: REF_SYMBOLS["zd0"],
@@ -169,7 +168,7 @@ class Comparison:
 
 
 def _parse(text: str, ns: dict[str, object]) -> sp.Expr | sp.MatrixBase:
-    return sp.parse_expr(text, local_dict=ns)  # type: ignore[no-any-return]
+    return sp.parse_expr(text, local_dict=ns)
 
 
 def _assumptions(eq: PrintedEquation) -> dict[sp.Symbol, sp.Expr]:
@@ -196,8 +195,8 @@ def _holds(
     ns = _namespace(reading, defined)
     closed_by = None
     if eq.context == "closed":
-        closed_by = defined.get("feedback", q["feedback"])  # type: ignore[assignment]
-        closed_by = _meaning(closed_by, reading, None)  # type: ignore[arg-type]
+        closed_by = defined.get("feedback", q["feedback"])
+        closed_by = _meaning(closed_by, reading, None)
     subs = _assumptions(eq) if assume else {}
     if eq.kind == "identity":
         members = [_meaning(_parse(s, ns), reading, closed_by).subs(subs) for s in eq.sides]
@@ -236,13 +235,21 @@ def _difference_text(printed: object, derived: object, limit: int = 160) -> str:
         p_e, d_e = sp.sympify(printed), sp.sympify(derived)
         if sp.count_ops(p_e) + sp.count_ops(d_e) > 200:
             return ""  # too large to be read in a sentence; the report shows the derived form in full
-        d = sp.expand(p_e - d_e)
+        d = sp.expand(_pythagoras(sp.expand(p_e - d_e)))
     except (TypeError, ValueError, sp.SympifyError):
         return ""
     text = f": printed {_short(p_e)}, derived {_short(d_e)}, printed - derived = {_short(d)}"
     if len(text) <= limit:
         return text
     return f": printed - derived = {_short(d)}" if len(_short(d)) < limit else ""
+
+
+def _pythagoras(e: sp.Expr | sp.MatrixBase) -> sp.Expr | sp.MatrixBase:
+    """sin^2 -> 1 - cos^2, enough to show a difference without trigsimp's phase-shifted forms."""
+    return e.replace(
+        lambda t: t.is_Pow and t.exp == 2 and isinstance(t.base, sp.sin),
+        lambda t: 1 - sp.cos(t.base.args[0]) ** 2,
+    )
 
 
 def _short(e: object) -> str:
@@ -261,7 +268,7 @@ def _derived_latex(eq: PrintedEquation, reading: str) -> str:
     ns = _namespace(reading, {})
     closed_by = q["feedback"] if eq.context == "closed" else None
     first = _parse(eq.sides[0], ns)
-    value = _meaning(first, reading, closed_by)  # type: ignore[arg-type]
+    value = _meaning(first, reading, closed_by)
     if isinstance(value, sp.MatrixBase):
         value = sp.Matrix(value.shape[0], value.shape[1], [sp.factor_terms(sp.trigsimp(e)) for e in value])
     else:

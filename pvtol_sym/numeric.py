@@ -21,9 +21,9 @@ import numpy.typing as npt
 from pvtol_sym.params import Params
 
 __all__ = [
-    "STATE_NAMES",
-    "REF_NAMES",
     "FLAT_NAMES",
+    "REF_NAMES",
+    "STATE_NAMES",
     "control",
     "dynamics",
     "flat_state",
@@ -45,7 +45,7 @@ def dynamics(p: Params, s: npt.ArrayLike, w: npt.ArrayLike) -> Array:
     s = np.asarray(s, dtype=float)
     w = np.asarray(w, dtype=float)
     th, u = s[..., 4], s[..., 6]
-    out = np.empty(np.broadcast_shapes(s.shape, w.shape[:-1] + (8,)))
+    out = np.empty(np.broadcast_shapes(s.shape, (*w.shape[:-1], 8)))
     out[..., 0] = s[..., 1]
     out[..., 1] = -u * np.sin(th) / p.m
     out[..., 2] = s[..., 3]

@@ -89,7 +89,7 @@ def equations_markdown(p: Params) -> str:
         _block("46", rf"u_{{l,tra}} = {latex(q['ul_46'])}"),
         _block("47", rf"u_{{l,alt}} = {latex(q['ul_47'])}"),
         _block("54", rf"\xi_d = T(\hat\xi_d, u_d, \dot u_d) = {latex(q['xi_d_54'].T)}^T"),
-        _block("55", rf"\dot\xi_d = A \xi_d + B \begin{{bmatrix}} x_d^{{(4)}} \\ z_d^{{(4)}} \end{{bmatrix}}"),
+        _block("55", r"\dot\xi_d = A \xi_d + B \begin{bmatrix} x_d^{(4)} \\ z_d^{(4)} \end{bmatrix}"),
         _block("60", r"u_l = \begin{bmatrix} x_d^{(4)} \\ z_d^{(4)} \end{bmatrix} - K(\xi - \xi_d - \gamma_u)"
                r"\quad \text{(the feed-forward vanishes under (55))}"),
         _block("61", rf"\xi^* = {latex(q['xi_star_tracking'].T)}^T \ \text{{(flat)}}, \qquad "

@@ -137,7 +137,7 @@ def simulate(
     near_zero.terminal = True  # type: ignore[attr-defined]
     near_zero.direction = -1  # type: ignore[attr-defined]
 
-    n = int(round(t_final / dt))
+    n = round(t_final / dt)
     grid = np.linspace(0.0, t_final, n + 1)
     sol = solve_ivp(rhs, (0.0, t_final), s0, method="DOP853", t_eval=grid, events=near_zero, rtol=rtol, atol=atol)
     t = sol.t

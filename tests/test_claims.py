@@ -1,0 +1,104 @@
+"""The verification report: every id, computed verdicts, replayable counterexamples, a checker that can fail."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from pvtol_sym import numeric
+from pvtol_sym.claims import STATUSES, printed_law, report_json
+from pvtol_sym.equations import compare_equation
+from pvtol_sym.paper import printed_equations
+from pvtol_sym.params import Params
+from pvtol_sym.simulate import simulate
+
+REQUIRED = [f"eq{n}" for n in (*range(9, 29), 42, 43, 44, 45, 46, 47, *range(54, 62), 76, 82, 87, 88)]
+REQUIRED += ["cor1", "cor2", "thm1", "thm2", "thm3", "thm4"]
+
+
+def test_every_required_claim_has_a_verdict(claims) -> None:
+    for cid in REQUIRED:
+        assert cid in claims, cid
+        c = claims[cid]
+        assert c.status in STATUSES
+        assert c.status != "unverified", (cid, c.detail)
+        assert c.printed and c.derived and c.detail
+
+
+def test_json_shape(claims) -> None:
+    doc = report_json(list(claims.values()))
+    assert set(doc) == {"claims", "summary"}
+    for rec in doc["claims"]:
+        assert set(rec) == {"id", "kind", "status", "printed", "derived", "detail", "counterexample"}
+    assert doc["summary"]["total"] == len(claims)
+
+
+@pytest.mark.parametrize("cid", ["thm3", "thm4"])
+def test_refuted_theorems_replay_to_the_singularity(claims, paper_params: Params, cid: str) -> None:
+    c = claims[cid]
+    assert c.status == "refuted"
+    cx = c.counterexample
+    s0, ref = np.array(cx["initial_state"]), np.array(cx["reference"])
+    assert s0.shape == (8,) and ref.shape == (10,)
+    # The start lies inside the claimed ball: altitude error norm below the printed radius.
+    err = numeric.flat_state(paper_params, s0)[1::2] - ref[1:8:2]
+    radius = paper_params.g if cid == "thm3" else 2 * paper_params.g
+    assert np.linalg.norm(err) < radius
+    assert s0[6] > 0 and abs(s0[4]) < 1e-12  # upright, positive thrust: a physical start
+    res = simulate(paper_params, s0, ref, 25.0)
+    assert res.singular
+    assert res.t_singular == pytest.approx(cx["t_fail"], abs=1e-6)
+
+
+def test_printed_control_law_flies_the_paper_scenario_into_the_singularity(claims, paper_params: Params) -> None:
+    c = claims["eq87"]
+    assert c.status == "corrected"
+    cx = c.counterexample
+    res = simulate(paper_params, np.array(cx["initial_state"]), np.array(cx["reference"]), 25.0,
+                   control=printed_law("eq87"))
+    assert res.singular and res.t_singular == pytest.approx(cx["t_fail"], abs=1e-6)
+    good = simulate(paper_params, np.array(cx["initial_state"]), np.array(cx["reference"]), 25.0)
+    assert not good.singular
+
+
+def test_known_typos_are_found(claims) -> None:
+    assert claims["eq24"].status == "corrected"
+    assert "entry 5" in claims["eq24"].detail and "entry 7" in claims["eq24"].detail
+    assert claims["eq10"].status == "corrected"
+    assert claims["eq43"].status == "corrected"
+    assert claims["eq21"].status == "confirmed"
+    assert claims["cor1"].status == "confirmed"
+    assert claims["eq28"].status == "conditional"
+    assert claims["inc_xi6"].status == "corrected"
+
+
+def test_checker_detects_a_planted_typo() -> None:
+    """Mutation test: the checker is not a rubber stamp."""
+    eqs = {e.id: e for e in printed_equations()}
+    good = eqs["eq21"]
+    assert compare_equation(good).status == "confirmed"
+    bad = dataclasses.replace(good, printed=good.printed.replace("-J*cos(th)/u", "J*cos(th)/u"))
+    assert compare_equation(bad).status == "corrected"
+    bad_sides = dataclasses.replace(eqs["eq9"], sides=("m*x3", "-u1*sin(th) + u*th1*cos(th)"))
+    assert compare_equation(bad_sides).status == "corrected"
+
+
+def test_thm2_feedforward_removes_the_circle_error(claims) -> None:
+    assert claims["thm2"].status == "conditional"
+    assert "without" in claims["thm2"].detail
+
+
+def test_verdicts_follow_the_parameters() -> None:
+    """Gains with no overshoot in z'' make the ball of radius g admissible: Theorem 3 then holds, and the
+    verdict must say so (it is computed, not stored), while Theorem 4's 2g ball still fails."""
+    from pvtol_sym.altitude import closed_loop, peak_output_gain, thrust_constraint
+    from pvtol_sym.claims import verify_all
+
+    p = Params(k_alt=(0.5, 2.5, 3.0, 2.5))
+    c_vec, _ = thrust_constraint(p)
+    assert peak_output_gain(closed_loop(p), c_vec).gain == pytest.approx(1.0, abs=1e-9)
+    c = {x.id: x for x in verify_all(p)}
+    assert c["thm3"].status == "confirmed" and c["thm3"].counterexample is None
+    assert c["thm4"].status == "refuted"
