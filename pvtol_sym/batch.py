@@ -30,6 +30,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -255,7 +256,7 @@ def simulate_batch(
     for name, v in (("t_final", t_final), ("dt", dt)):
         if not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
             raise InputError(f"{name} must be a positive finite number of seconds, got {v!r}")
-    n_steps = max(1, int(round(t_final / dt)))
+    n_steps = max(1, round(t_final / dt))
     t_end = n_steps * dt
     eps = 1e-6 * p.hover_thrust if u_eps is None else float(u_eps)
     if not math.isfinite(eps) or eps <= 0:
@@ -287,7 +288,7 @@ def simulate_batch(
     final_time = np.full(n, t_end)
     singular = np.zeros(n, dtype=bool)
     t_sing = np.full(n, np.nan)
-    stats = {
+    stats: dict[str, Any] = {
         "min_u": s_all[:, 6].copy(),
         "max_u": s_all[:, 6].copy(),
         "min_acc": s_all[:, 6] * np.cos(s_all[:, 4]) / p.m,
@@ -300,7 +301,7 @@ def simulate_batch(
     rec_t: Array | None = None
     rec: Array | None = None
     if record_every is not None:
-        rec_t = np.arange(k_rec) * (record_every * dt)
+        rec_t = np.arange(k_rec, dtype=np.float64) * float(record_every * dt)
         rec = np.full((n, k_rec, 8), np.nan)
         rec[:, 0] = s_all
 
@@ -309,7 +310,7 @@ def simulate_batch(
     t_sing[at_start] = 0.0
     final_time[at_start] = 0.0
     idx = np.nonzero(~at_start)[0]
-    loc = {key: v[idx] for key, v in stats.items()}
+    loc: dict[str, Any] = {key: v[idx] for key, v in stats.items()}
     s = np.ascontiguousarray(s_all[idx].T)
     side = side_all[idx]
     h = dt

@@ -75,6 +75,96 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     return 0
 
 
+def _floats(text: str, n: int, name: str) -> list[float]:
+    import math
+
+    parts = [t.strip() for t in text.split(",")]
+    try:
+        vals = [float(t) for t in parts]
+    except ValueError:
+        raise InputError(f"{name}: expected {n} comma-separated numbers, got {text!r}") from None
+    if len(vals) != n or not all(math.isfinite(v) for v in vals):
+        raise InputError(f"{name}: expected {n} finite comma-separated numbers, got {text!r}")
+    return vals
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from pvtol_sym import simulate as sim
+    from pvtol_sym import trajectories as tr
+
+    p = params_from_args(args)
+    cx = None
+    if args.from_claim is not None or args.counterexample is not None:
+        if args.from_claim is not None and args.counterexample is not None:
+            raise InputError("give either --from-claim or --counterexample, not both")
+        cx = _load_counterexample(p, args.from_claim, args.counterexample)
+        res = sim.replay_counterexample(p, cx)
+        title = f"counterexample {cx.get('id', '')}".strip()
+    else:
+        sc = tr.scenario(args.scenario, p)
+        ref: tr.Trajectory = sc.reference
+        if args.target is not None:
+            if args.scenario != "paper":
+                raise InputError("--target only applies to --scenario paper (a set-point)")
+            x_d, z_d = _floats(args.target, 2, "--target")
+            ref = tr.SetPoint(x_d, z_d)
+        s0 = sc.s0 if args.initial_state is None else _floats(args.initial_state, 8, "--initial-state")
+        t_final = sc.t_final if args.t_final is None else args.t_final
+        res = sim.simulate(p, s0, ref, t_final, dt=args.dt, feedforward=not args.no_feedforward, u_eps=args.u_eps)
+        title = f"{sc.name}: {ref.describe()}"
+    summary = sim.summarize(res)
+    if args.plot is not None:
+        from pvtol_sym import figures
+
+        if cx is not None:
+            figures.plot_counterexample(p, cx, res, Path(args.plot))
+        else:
+            figures.plot_overview(p, res, Path(args.plot), title=f"{title}; {res.summary()}")
+    if args.json:
+        print(json.dumps(summary, indent=2, sort_keys=True))
+        return 0
+    print(title)
+    print(res.summary())
+    st = summary["settling_time"]
+    print(
+        f"u in [{summary['u_min']:.6g}, {summary['u_max']:.6g}] N, max |theta| = {summary['theta_max_abs']:.6g} rad, "
+        f"settling time (2 % band) = {'not settled' if st is None else f'{st:.4f} s'}"
+    )
+    print("final state [x, x', z, z', theta, theta', u, u'] = " + ", ".join(f"{v:.6g}" for v in summary["final_state"]))
+    if args.plot is not None:
+        print(f"wrote {args.plot}")
+    return 0
+
+
+def _load_counterexample(p: Params, claim_id: str | None, path: str | None) -> dict[str, object]:
+    if path is not None:
+        try:
+            data = json.loads(Path(path).read_text(encoding="utf-8"))
+        except OSError as exc:
+            raise InputError(f"cannot read counterexample file {path}: {exc.strerror}") from None
+        except json.JSONDecodeError as exc:
+            raise InputError(f"counterexample file {path} is not JSON: {exc.msg} at line {exc.lineno}") from None
+        if not isinstance(data, dict):
+            raise InputError(f"counterexample file {path} must hold a JSON object")
+        return data
+    try:
+        from pvtol_sym.claims import verify_all
+    except ImportError:
+        raise InputError("the claims module is not available, so --from-claim cannot find counterexamples") from None
+    claims = verify_all(p)
+    ids = [c.id for c in claims]
+    for c in claims:
+        if c.id == claim_id:
+            cx = getattr(c, "counterexample", None)
+            if not cx:
+                with_cx = [c2.id for c2 in claims if getattr(c2, "counterexample", None)]
+                raise InputError(
+                    f"claim {claim_id} has no counterexample; claims with one: {', '.join(with_cx) or 'none'}"
+                )
+            return {"id": claim_id, **dict(cx)}
+    raise InputError(f"unknown claim {claim_id!r}; known: {', '.join(ids)}")
+
+
 Command = Callable[[argparse.Namespace], int]
 
 
@@ -94,7 +184,41 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     _add_params(v)
     commands["verify"] = _cmd_verify
 
+    from pvtol_sym.trajectories import SCENARIOS
+
+    sm = sub.add_parser("simulate", help="fly the closed loop: the paper's Section 4 scenario, tracking, replays")
+    sm.add_argument("--scenario", choices=list(SCENARIOS), default="paper",
+                    help="paper (Section 4 step, default), circle, figure8 or transition")
+    sm.add_argument("--t-final", type=_positive_float, default=None, metavar="S",
+                    help="horizon [s] (default: 25 for paper, 60 for circle/figure8, 40 for transition)")
+    sm.add_argument("--dt", type=_positive_float, default=0.01, metavar="S", help="output spacing [s] (default 0.01)")
+    sm.add_argument("--target", default=None, metavar="X,Z", help="set-point for --scenario paper (default -1,1.5)")
+    sm.add_argument("--initial-state", default=None, metavar="x,x',z,z',th,th',u,u'",
+                    help="initial state (default: the scenario's, hovering at the origin with u = m g)")
+    sm.add_argument("--no-feedforward", action="store_true", help="omit the reference's fourth derivatives (as (87))")
+    sm.add_argument("--u-eps", type=_positive_float, default=None, metavar="N",
+                    help="thrust magnitude treated as the singularity (default 1e-6 m g)")
+    sm.add_argument("--from-claim", default=None, metavar="ID", help="replay the counterexample of a refuted claim")
+    sm.add_argument("--counterexample", default=None, metavar="FILE",
+                    help="replay a counterexample JSON {initial_state, reference, t_fail}")
+    sm.add_argument("--plot", default=None, metavar="PNG", help="also write a plot (overview, or thrust for replays)")
+    sm.add_argument("--json", action="store_true", help="print the run summary as JSON")
+    _add_params(sm)
+    commands["simulate"] = _cmd_simulate
+
     return ap, commands
+
+
+def _positive_float(text: str) -> float:
+    import math
+
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(v) or v <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive finite number, got {text!r}")
+    return v
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -234,7 +234,7 @@ def simulate(
     near_zero.terminal = True  # type: ignore[attr-defined]
     near_zero.direction = -1  # type: ignore[attr-defined]
 
-    n = int(round(t_final / dt))
+    n = round(t_final / dt)
     grid = np.linspace(0.0, t_final, n + 1)
     with np.errstate(over="ignore", invalid="ignore"):
         sol = solve_ivp(
@@ -593,6 +593,12 @@ def tracking_study(p: Params, name: str, *, t_final: float | None = None, dt: fl
                 "z": float(np.max(np.abs(e_nf[late, 1]))),
             },
             "predicted_steady_state_amplitude": {"x": amp_x, "z": amp_z},
+            # Only meaningful for periodic references (zero prediction otherwise: see late_error_amplitude).
+            "max_late_deviation_from_steady_state": (
+                float(np.max(np.abs(e_nf[late, :2] - tr.steady_state_error(p, sc.reference, without.t[late]))))
+                if amp_x > 0 or amp_z > 0
+                else None
+            ),
             "max_deviation_from_linear_prediction": float(np.max(np.abs(e_nf - lin))),
         },
         "_runs": {"feedforward": with_ff, "no_feedforward": without},

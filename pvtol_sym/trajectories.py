@@ -42,6 +42,7 @@ __all__ = [
     "smoothstep9",
     "state_on_reference",
     "steady_state_amplitudes",
+    "steady_state_error",
     "steady_state_error_amplitude",
 ]
 
@@ -60,7 +61,7 @@ class Trajectory(ABC):
     def evaluate(self, t: npt.ArrayLike) -> Array:
         """The reference vector(s): shape ``t.shape + (10,)`` in :data:`pvtol_sym.numeric.REF_NAMES` order."""
         d = self.derivatives(t)
-        return d.reshape(d.shape[:-2] + (10,))
+        return d.reshape((*d.shape[:-2], 10))
 
     def __call__(self, t: float) -> Array:
         return self.evaluate(float(t))
@@ -97,7 +98,7 @@ def _pair(name: str, value: Sequence[float]) -> tuple[float, float]:
 def _sinusoid(t: Array, amp: float, omega: float, phase: float) -> Array:
     """``d^k/dt^k amp sin(omega t + phase)`` for k = 0..4, on a new last axis."""
     k = np.arange(5)
-    return amp * omega**k * np.sin(omega * t[..., None] + phase + k * (np.pi / 2))
+    return np.asarray(amp * omega**k * np.sin(omega * t[..., None] + phase + k * (np.pi / 2)), dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -114,7 +115,7 @@ class SetPoint(Trajectory):
 
     def derivatives(self, t: npt.ArrayLike) -> Array:
         t = np.asarray(t, dtype=float)
-        out = np.zeros(t.shape + (5, 2))
+        out = np.zeros((*t.shape, 5, 2))
         out[..., 0, 0] = self.x
         out[..., 0, 1] = self.z
         return out
@@ -192,7 +193,7 @@ def smoothstep9(tau: npt.ArrayLike) -> Array:
     tau = np.asarray(tau, dtype=float)
     inside = (tau > 0.0) & (tau < 1.0)
     tc = np.clip(tau, 0.0, 1.0)
-    out = np.empty(tau.shape + (5,))
+    out = np.empty((*tau.shape, 5))
     poly = _SMOOTHSTEP9
     for k in range(5):
         val = poly(tc)
@@ -329,7 +330,7 @@ def closed_form_error(p: Params, e0: npt.ArrayLike, t: npt.ArrayLike) -> Array:
     """
     e0 = np.asarray(e0, dtype=float)
     t = np.asarray(t, dtype=float)
-    out = np.empty(t.shape + (8,))
+    out = np.empty((*t.shape, 8))
     for ch, gains in ((0, p.k_tra), (1, p.k_alt)):
         a = channel_matrix(gains)
         w, v = sla.eig(a)
@@ -340,7 +341,7 @@ def closed_form_error(p: Params, e0: npt.ArrayLike, t: npt.ArrayLike) -> Array:
             vals = np.real((v[None, :, :] * (np.exp(np.outer(t.ravel(), w)) * c)[:, None, :]).sum(axis=-1))
         else:
             vals = np.array([sla.expm(a * ti) @ e0[ch::2] for ti in t.ravel()])
-        out[..., ch::2] = vals.reshape(t.shape + (4,))
+        out[..., ch::2] = vals.reshape((*t.shape, 4))
     return out
 
 
@@ -355,25 +356,52 @@ def steady_state_error_amplitude(gains: Sequence[float], amplitude: float, omega
     return float(amplitude * omega**4 / abs(s**4 + k4 * s**3 + k3 * s**2 + k2 * s + k1))
 
 
+def _sinusoids(reference: Trajectory) -> tuple[list[tuple[float, float, float]], list[tuple[float, float, float]]]:
+    """``(amplitude, omega, phase)`` terms of ``x_d - c_x`` and ``z_d - c_z``; empty for non-periodic references."""
+    if isinstance(reference, Circle):
+        return [(reference.radius, reference.omega, np.pi / 2)], [(reference.radius, reference.omega, 0.0)]
+    if isinstance(reference, FigureEight):
+        return (
+            [(reference.amplitude[0], reference.omega, 0.0)],
+            [(reference.amplitude[1], 2.0 * reference.omega, 0.0)],
+        )
+    if isinstance(reference, SetPoint | Transition):
+        return [], []
+    raise TypeError(f"no steady-state prediction for {type(reference).__name__}")
+
+
+def _char_poly(gains: Sequence[float], s: complex) -> complex:
+    k1, k2, k3, k4 = (float(k) for k in gains)
+    return complex(s**4 + k4 * s**3 + k3 * s**2 + k2 * s + k1)
+
+
+def steady_state_error(p: Params, reference: Trajectory, t: npt.ArrayLike) -> Array:
+    """Predicted steady-state position error ``(e_x, e_z)`` without feed-forward; shape ``t.shape + (2,)``.
+
+    For ``q_d = c + a sin(w t + phi)`` the error obeys ``p(d/dt) e = -a w^4 sin(w t + phi)`` with
+    ``p(s) = s^4 + k4 s^3 + k3 s^2 + k2 s + k1``, whose periodic solution is
+    ``-a w^4 / |p(j w)| sin(w t + phi - arg p(j w))``. Zero for a set-point or a transition.
+    """
+    t = np.asarray(t, dtype=float)
+    out = np.zeros((*t.shape, 2))
+    for ch, (terms, gains) in enumerate(zip(_sinusoids(reference), (p.k_tra, p.k_alt), strict=True)):
+        for amp, omega, phase in terms:
+            pj = _char_poly(gains, 1j * omega)
+            out[..., ch] -= amp * omega**4 / abs(pj) * np.sin(omega * t + phase - np.angle(pj))
+    return out
+
+
 def steady_state_amplitudes(p: Params, reference: Trajectory) -> tuple[float, float]:
     """Predicted late position-error amplitudes ``(x, z)`` [m] without feed-forward.
 
     Sinusoidal references (circle, figure-eight) give :func:`steady_state_error_amplitude` per channel; a
     set-point or a finished transition has no fourth derivative after a while, so the error decays to 0.
     """
-    if isinstance(reference, Circle):
-        return (
-            steady_state_error_amplitude(p.k_tra, reference.radius, reference.omega),
-            steady_state_error_amplitude(p.k_alt, reference.radius, reference.omega),
-        )
-    if isinstance(reference, FigureEight):
-        return (
-            steady_state_error_amplitude(p.k_tra, reference.amplitude[0], reference.omega),
-            steady_state_error_amplitude(p.k_alt, reference.amplitude[1], 2.0 * reference.omega),
-        )
-    if isinstance(reference, SetPoint | Transition):
-        return (0.0, 0.0)
-    raise TypeError(f"no steady-state prediction for {type(reference).__name__}")
+    xs, zs = _sinusoids(reference)
+    return (
+        sum(steady_state_error_amplitude(p.k_tra, a, w) for a, w, _ in xs),
+        sum(steady_state_error_amplitude(p.k_alt, a, w) for a, w, _ in zs),
+    )
 
 
 def fit_decay_rate(t: npt.ArrayLike, err: npt.ArrayLike, t_start: float, t_end: float) -> float:
@@ -417,4 +445,4 @@ def linear_error_response(
     order = np.argsort(t.ravel(), kind="stable")
     out = np.empty((t.size, 8))
     out[order] = sol.y.T
-    return out.reshape(t.shape + (8,))
+    return out.reshape((*t.shape, 8))
