@@ -1,0 +1,47 @@
+"""The figures stage: every promised file, deterministic bytes, modest sizes, and the summary numbers."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from pvtol_sym import numeric
+from pvtol_sym.figures import PAPER_FIGURES, plot_counterexample, plot_paper_figures, write_figures
+from pvtol_sym.params import Params
+from pvtol_sym.simulate import replay_counterexample, simulate
+
+P = Params()
+
+
+def test_figures_stage_files_deterministic_and_small(tmp_path: Path) -> None:
+    line = write_figures(P, tmp_path / "a")
+    folder = tmp_path / "a" / "figures"
+    names = {f.name for f in folder.iterdir()}
+    expected = {f"{stem}.png" for stem in PAPER_FIGURES} | {
+        "overview.png", "tracking_error_decay.png", "tracking_paths.png", "simulation_summary.json"}
+    assert expected <= names
+    assert not [n for n in names if n.startswith(".")]  # no temporary files left behind
+    for f in folder.glob("*.png"):
+        assert f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert 5_000 < f.stat().st_size < 150_000, f.name
+        assert b"Software" not in f.read_bytes()  # no version/time metadata chunk
+    assert "8 of 8 hold" in line
+    # Regenerating the paper figures gives the same bytes.
+    res = simulate(P, numeric.hover_state(P), numeric.hover_reference(-1.0, 1.5), 25.0, dt=0.01)
+    again = plot_paper_figures(P, res, tmp_path / "b")
+    for path in again:
+        assert path.read_bytes() == (folder / path.name).read_bytes(), path.name
+    summary = json.loads((folder / "simulation_summary.json").read_text())
+    assert summary["paper_scenario"]["u_min"] == float(np.min(res.states[:, 6]))
+    assert set(summary["tracking"]) == {"paper", "circle", "figure8", "transition"}
+    assert "_runs" not in summary["tracking"]["circle"]
+
+
+def test_plot_counterexample(tmp_path: Path) -> None:
+    cx = {"id": "thm3", "initial_state": list(numeric.hover_state(P)),
+          "reference": list(numeric.hover_reference(0.0, -100.0)), "t_fail": 0.59}
+    res = replay_counterexample(P, cx)
+    out = plot_counterexample(P, cx, res, tmp_path / "counterexample_thm3.png")
+    assert out.exists() and out.stat().st_size > 5_000
