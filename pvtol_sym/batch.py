@@ -6,9 +6,10 @@ side is a fused transcription of :func:`pvtol_sym.numeric.control` followed by
 temporaries of the general functions and is about 4x faster at N = 10^4.
 
 Step and accuracy. The default step ``dt = 0.01 s`` is 1/54 of the fastest closed-loop time constant of
-eq (88) (pole -1.865); for the paper's scenario the RK4 state differs from ``solve_ivp`` (DOP853, 1e-10)
-by about 1e-11 over 25 s, and for random hovering starts within a few metres of the target by under 1e-9
-(measured in ``benchmarks/bench_batch.py``; tests assert 1e-7). Close to the singularity ``theta''`` grows
+eq (88) (pole -1.865); the final RK4 state after 25 s differs from ``solve_ivp`` (DOP853, rtol = atol =
+1e-10) by about 5e-11 for the paper's scenario and by under 1e-10 for random starts within 3 m of the target
+(``benchmarks/bench_batch.py`` prints it: at dt = 0.02 s it is ~1e-9, at 0.005 s it stays ~1e-10 because the
+reference solution's own tolerance is reached). The tests assert 1e-7. Close to the singularity ``theta''`` grows
 like 1/u and a fixed step loses accuracy there; runs are stopped before that (below).
 
 Singularity. A run stops at the end of the first step where ``sign(u0) u <= u_eps`` (u reached the

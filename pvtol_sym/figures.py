@@ -202,7 +202,7 @@ def plot_overview(p: Params, res: SimResult, path: Path, title: str | None = Non
             ),
             fontsize=9,
         )
-        return save_figure(fig, Path(path), dpi=72)
+        return save_figure(fig, Path(path), dpi=66)
 
 
 def plot_tracking(p: Params, studies: Mapping[str, Mapping[str, Any]], out_dir: Path) -> list[Path]:
@@ -289,8 +289,9 @@ def plot_counterexample(p: Params, cx: Mapping[str, Any], result: SimResult, pat
         ax2.set_xlabel("time t [s]")
         ax2.set_ylabel("z'' + g [m/s^2]")
         ax2.legend(loc="best")
+        t_end = max(float(result.t[-1]), float(t_fail) if t_fail is not None else 0.0)
         for a in (ax, ax2):
-            a.set_xlim(result.t[0], result.t[-1])
+            a.set_xlim(result.t[0], t_end * 1.02)
         return save_figure(fig, Path(path))
 
 

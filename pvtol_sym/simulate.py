@@ -384,12 +384,35 @@ def _vector(cx: Mapping[str, Any], key: str, n: int) -> Array:
     return v
 
 
-def replay_counterexample(p: Params, cx: Mapping[str, Any], *, dt: float | None = None) -> SimResult:
+def _law_from_name(name: object) -> Callable[[Params, Array, Array], Array] | None:
+    """``None`` for the corrected law; a printed law from :mod:`pvtol_sym.claims` otherwise."""
+    if name is None or name == "corrected":
+        return None
+    try:
+        from pvtol_sym.claims import printed_law
+    except ImportError:
+        raise InputError(f"counterexample flies control law {name!r}, but pvtol_sym.claims is not available") from None
+    try:
+        law: Callable[[Params, Array, Array], Array] = printed_law(str(name))
+    except ValueError:
+        raise InputError(f"counterexample names an unknown control law {name!r}") from None
+    return law
+
+
+def replay_counterexample(
+    p: Params,
+    cx: Mapping[str, Any],
+    *,
+    dt: float | None = None,
+    control: Callable[[Params, Array, Array], Array] | None = None,
+) -> SimResult:
     """Fly a claim's counterexample: ``{"initial_state": 8, "reference": 10, "t_fail": s}``.
 
-    Optional keys: ``"t_final"`` (default ``1.5 t_fail + 1`` s, or 25 s without ``t_fail``) and
-    ``"feedforward"`` (default true; irrelevant for a constant reference). The run is expected to stop at the
-    singularity near ``t_fail``; the caller compares.
+    Optional keys: ``"t_final"`` (default ``1.5 t_fail + 1`` s, or 25 s without ``t_fail``),
+    ``"feedforward"`` (default true; irrelevant for a constant reference) and ``"control"`` (``"corrected"``,
+    the default, or the name of a printed law known to ``pvtol_sym.claims.printed_law``; an explicit
+    ``control`` argument takes precedence). The run is expected to stop at the singularity near ``t_fail``;
+    the caller compares.
     """
     if not isinstance(cx, Mapping):
         raise InputError("counterexample must be a mapping with initial_state, reference and t_fail")
@@ -406,8 +429,13 @@ def replay_counterexample(p: Params, cx: Mapping[str, Any], *, dt: float | None 
     t_final = cx.get("t_final")
     if t_final is None:
         t_final = 25.0 if t_fail is None else 1.5 * t_fail + 1.0
-    step = dt if dt is not None else min(0.01, float(t_final) / 1000)
-    return simulate(p, s0, r, float(t_final), dt=step, feedforward=bool(cx.get("feedforward", True)))
+    try:
+        t_final = float(t_final)
+    except (TypeError, ValueError):
+        raise InputError(f"counterexample t_final must be a number, got {t_final!r}") from None
+    law = control if control is not None else _law_from_name(cx.get("control"))
+    step = dt if dt is not None else min(0.01, t_final / 1000)
+    return simulate(p, s0, r, t_final, dt=step, feedforward=bool(cx.get("feedforward", True)), control=law)
 
 
 # --- the paper's Section 4 text, measured ---------------------------------------------------------------

@@ -256,3 +256,21 @@ def test_cli_from_claim_uses_claims_module(monkeypatch: pytest.MonkeyPatch, caps
     assert "no counterexample" in capsys.readouterr().err
     assert main(["simulate", "--from-claim", "zzz"]) == 2
     assert "unknown claim" in capsys.readouterr().err
+
+
+def test_replay_uses_the_named_control_law(monkeypatch: pytest.MonkeyPatch) -> None:
+    calls: list[str] = []
+
+    def printed_law(name: str):  # type: ignore[no-untyped-def]
+        if name != "eq87":
+            raise ValueError(name)
+        calls.append(name)
+        return lambda p, s, r: numeric.control(p, s, r, True)
+
+    fake = types.ModuleType("pvtol_sym.claims")
+    fake.printed_law = printed_law  # type: ignore[attr-defined]
+    monkeypatch.setitem(sys.modules, "pvtol_sym.claims", fake)
+    res = replay_counterexample(P, {**CX, "control": "eq87", "t_final": 2.0})
+    assert calls == ["eq87"] and res.singular
+    with pytest.raises(InputError, match="unknown control law"):
+        replay_counterexample(P, {**CX, "control": "eq99"})
