@@ -19,6 +19,8 @@ from pvtol_sym.params import Params, parse_gains
 __all__ = ["main"]
 
 DEFAULT_OUT = Path("generated")
+#: ``pvtol_sym.trajectories.SCENARIOS`` (spelt out so building the parser does not import scipy; tested equal).
+SIM_SCENARIOS = ("paper", "circle", "figure8", "transition")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -184,10 +186,8 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     _add_params(v)
     commands["verify"] = _cmd_verify
 
-    from pvtol_sym.trajectories import SCENARIOS
-
     sm = sub.add_parser("simulate", help="fly the closed loop: the paper's Section 4 scenario, tracking, replays")
-    sm.add_argument("--scenario", choices=list(SCENARIOS), default="paper",
+    sm.add_argument("--scenario", choices=SIM_SCENARIOS, default="paper",
                     help="paper (Section 4 step, default), circle, figure8 or transition")
     sm.add_argument("--t-final", type=_positive_float, default=None, metavar="S",
                     help="horizon [s] (default: 25 for paper, 60 for circle/figure8, 40 for transition)")

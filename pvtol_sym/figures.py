@@ -332,7 +332,9 @@ def write_figures(p: Params, out: Path, scenarios: Sequence[str] = TRACKING_SCEN
     fails = [o["id"] for o in summary["section4_observations"] if not o["holds"]]
     return (
         f"{len(paths)} PNGs; paper run u in [{s['u_min']:.4f}, {s['u_max']:.4f}] N, max|theta| = "
-        f"{s['theta_max_abs']:.4g} rad, settling {s['settling_time']:.3f} s; Section 4 text: "
-        f"{len(summary['section4_observations']) - len(fails)} of {len(summary['section4_observations'])} hold"
+        f"{s['theta_max_abs']:.4g} rad, settling "
+        + ("none within 25 s" if s["settling_time"] is None else f"{s['settling_time']:.3f} s")
+        + "; Section 4 text: "
+        + f"{len(summary['section4_observations']) - len(fails)} of {len(summary['section4_observations'])} hold"
         + (f" (not: {', '.join(fails)})" if fails else "")
     )

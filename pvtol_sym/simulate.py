@@ -48,10 +48,11 @@ Reference = Callable[[float], Array]
 
 RTOL = 1e-10
 ATOL = 1e-10
-#: Window of the decay-rate fit [s]: late enough that the second slowest pole of eq (88) (-0.37, against the
-#: slowest -0.26) has faded (its share shrinks like exp(-0.11 t)), early enough that the error (~1e-6 of its
-#: start at 55 s) is far above the integration noise (~1e-9).
-DECAY_FIT_WINDOW = (15.0, 55.0)
+#: Decay-rate fit window in units of the slowest time constant 1/alpha: from 4/alpha (the next pole's share
+#: has shrunk; for eq 88 that is 15.4 s, where the -0.37 pole's term is down by exp(-0.11 * 15.4) ~ 0.18
+#: relative to the slowest) to 14/alpha (53.9 s; the error is then ~1e-6 of its start, far above the
+#: integrator's ~1e-9 noise).
+DECAY_FIT_SPAN = (4.0, 14.0)
 #: The last this many seconds of a run give the "late" error amplitude (at least one period of every scenario).
 LATE_WINDOW = 20.0
 #: Settling band: the position error must stay within this fraction of its peak (see :func:`settling_time`).
@@ -565,7 +566,8 @@ def tracking_study(p: Params, name: str, *, t_final: float | None = None, dt: fl
     """Fly scenario ``name`` with and without feed-forward and compare with the linear predictions.
 
     With feed-forward the flat error must equal ``exp(A_cl t) e0`` (Theorem 2, exact linearisation), so
-    ``log||e||`` decays at the slowest pole's rate; the fit over :data:`DECAY_FIT_WINDOW` is compared with
+    ``log||e||`` decays at the slowest pole's rate; the fit over :data:`DECAY_FIT_SPAN` (times 1/alpha; no fit
+    when the run is shorter than the window's end) is compared with
     ``-max Re(pole)``. Without feed-forward the error is driven by the reference's fourth derivative; its
     late amplitude over the last :data:`LATE_WINDOW` seconds is compared with the transfer-function
     prediction, and the whole error history with the linear forced response
@@ -587,7 +589,7 @@ def tracking_study(p: Params, name: str, *, t_final: float | None = None, dt: fl
     e0 = e[0]
     pred = tr.closed_form_error(p, e0, with_ff.t)
     norm = np.linalg.norm(e, axis=1)
-    lo, hi = DECAY_FIT_WINDOW
+    lo, hi = DECAY_FIT_SPAN[0] / rate, DECAY_FIT_SPAN[1] / rate
     fitted = pred_fitted = None
     if np.linalg.norm(e0) > 0 and with_ff.t[-1] >= hi and not with_ff.singular:
         fitted = tr.fit_decay_rate(with_ff.t, norm, lo, hi)

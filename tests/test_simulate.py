@@ -274,3 +274,10 @@ def test_replay_uses_the_named_control_law(monkeypatch: pytest.MonkeyPatch) -> N
     assert calls == ["eq87"] and res.singular
     with pytest.raises(InputError, match="unknown control law"):
         replay_counterexample(P, {**CX, "control": "eq99"})
+
+
+def test_cli_scenario_choices_match_trajectories() -> None:
+    from pvtol_sym.cli import SIM_SCENARIOS
+    from pvtol_sym.trajectories import SCENARIOS
+
+    assert tuple(SCENARIOS) == SIM_SCENARIOS

@@ -105,8 +105,8 @@ def test_tracking_error_decays_at_slowest_pole_rate(name: str) -> None:
     assert st["slowest_pole_rate"] == pytest.approx(rate)
     # Exact linearisation: the flat error is exp(A_cl t) e0 up to the integrator (1e-10 tolerances).
     assert ff["max_deviation_from_closed_form"] < 1e-7
-    # The fitted rate over 15..55 s is within 1 % of -max Re(pole) (the second slowest pole, -0.37, still
-    # biases it by ~0.1 %), and equals the fit of the closed form itself to 1e-6.
+    # The fitted rate over 4/alpha..14/alpha (15.4..53.9 s) is within 1 % of -max Re(pole) (the second
+    # slowest pole, -0.37, still biases it by ~0.1 %), and equals the fit of the closed form itself to 1e-6.
     assert ff["fitted_decay_rate"] == pytest.approx(rate, rel=1e-2)
     assert ff["fitted_decay_rate"] == pytest.approx(ff["closed_form_fitted_decay_rate"], rel=1e-6)
     assert ff["final_error_norm"] < 1e-5 * ff["initial_error_norm"]
