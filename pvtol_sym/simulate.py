@@ -288,7 +288,7 @@ def simulate(
 # --- summaries ------------------------------------------------------------------------------------------
 
 
-def _position_error(res: SimResult, states: Array, refs: Array) -> Array:
+def _position_error(states: Array, refs: Array) -> Array:
     return np.hypot(states[..., 0] - refs[..., 0], states[..., 2] - refs[..., 1])
 
 
@@ -303,7 +303,7 @@ def settling_time(res: SimResult, band: float = SETTLING_BAND) -> float | None:
     """
     if res.singular or res.status != "completed":
         return None
-    err = _position_error(res, res.states, res.refs)
+    err = _position_error(res.states, res.refs)
     peak = float(np.max(err))
     if peak == 0.0:
         return 0.0
@@ -360,7 +360,7 @@ def summarize(res: SimResult) -> dict[str, Any]:
         "tau_max_abs": _num(tau_max),
         "final_time": float(res.t[-1]),
         "final_state": [float(v) for v in s[-1]],
-        "final_position_error": float(_position_error(res, s[-1], res.refs[-1])),
+        "final_position_error": float(_position_error(s[-1], res.refs[-1])),
         "singularity_reached": bool(res.singular),
         "singularity": sing,
         "settling_time": _num(settling_time(res)),
