@@ -327,3 +327,33 @@ def scaled_error(c: Array, r: Array, scale: Array) -> Array:
     diff = np.abs(c - r)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(diff == 0, 0.0, diff / den)
+
+
+def derivation_reference(params: Array, state: Array, ref: Array, inp: Array) -> dict[str, Array]:
+    """The lead's SymPy derivation (:func:`pvtol_sym.derivation.derive`) lambdified to numpy.
+
+    Controller: the linearising feedback (20) with ``u_l = q_d'''' - K (T - xi_d)`` (the flat reading, with
+    the fourth-derivative feed-forward the C API takes); T of eq (24); the extended vector field.
+    """
+    from pvtol_sym.derivation import derive
+    from pvtol_sym.model import GAIN_SYMBOLS, INPUTS, LINEAR_INPUTS, STATE, J, g, m, th2, vector_field
+
+    d = derive()
+    err = d.T - d.ref
+    ul = {LINEAR_INPUTS[0]: d.ref4[0] - (d.K1 * err[0::2, :])[0],
+          LINEAR_INPUTS[1]: d.ref4[1] - (d.K2 * err[1::2, :])[0]}
+    ctrl = list(d.feedback.subs(ul, simultaneous=True))
+    f = vector_field()
+    u2, tau = INPUTS
+    dyn = [f[s].subs(th2, tau / J) for s in STATE]
+    k = [GAIN_SYMBOLS[f"K{i}{j}"] for j in (1, 2) for i in range(1, 5)]
+    syms = [*STATE, *d.ref, *d.ref4, m, J, g, *k, u2, tau]
+    cols = [*state.T, *ref.T, *params[:, :11].T, *inp.T]
+    n = state.shape[0]
+    out = {}
+    for key, exprs in (("ctrl", ctrl), ("flat", list(d.T)), ("dyn", dyn)):
+        fn = sp.lambdify(syms, exprs, modules="numpy")
+        with np.errstate(all="ignore"):
+            vals = fn(*cols)
+        out[key] = np.column_stack([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in vals])
+    return out

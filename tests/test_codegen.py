@@ -196,11 +196,19 @@ def test_equal_to_numpy_reference(c_results: dict[str, np.ndarray], samples: cs.
         _check(c_results[k], ref[k], scales[k], TOL_DOUBLE, f"C vs numpy ({k})")
 
 
-def test_equal_to_sympy_derivation(c_results: dict[str, np.ndarray], samples: cs.Samples,
+def test_equal_to_independent_sympy_derivation(c_results: dict[str, np.ndarray], samples: cs.Samples,
                                    scales: dict[str, np.ndarray]) -> None:
     ref = cs.sympy_reference(samples.params, samples.state, samples.ref, samples.inp)
     for k in KEYS:
         _check(c_results[k], ref[k], scales[k], TOL_DOUBLE, f"C vs SymPy ({k})")
+
+
+def test_equal_to_the_package_derivation(c_results: dict[str, np.ndarray], samples: cs.Samples,
+                                        scales: dict[str, np.ndarray]) -> None:
+    # pvtol_sym.derivation: eqs (4)-(6) differentiated, (20) solved, T of (24); lambdified to numpy.
+    ref = cs.derivation_reference(samples.params, samples.state, samples.ref, samples.inp)
+    for k in KEYS:
+        _check(c_results[k], ref[k], scales[k], TOL_DOUBLE, f"C vs pvtol_sym.derivation ({k})")
 
 
 def test_equal_to_casadi_function(c_results: dict[str, np.ndarray], samples: cs.Samples,
