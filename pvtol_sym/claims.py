@@ -457,6 +457,22 @@ def _inconsistency(p: Params, comps: dict[str, Claim], holds: dict[str, tuple[st
     )
 
 
+def _section4(p: Params) -> list[Claim]:
+    """What Section 4's text says about its figures, measured on the simulated scenario."""
+    from pvtol_sym.simulate import paper_section4_observations
+
+    out = []
+    for o in paper_section4_observations(p):
+        measured = ", ".join(f"{k} = {v:.6g}" if isinstance(v, float) else f"{k} = {v}"
+                             for k, v in sorted(o["measured"].items()))
+        out.append(Claim(
+            o["id"], "observation", "confirmed" if o["holds"] else "refuted", o["statement"].split(" (checked:")[0],
+            measured, f"{o['statement']}; measured on the Section 4 scenario (corrected law): {measured}.",
+            where="Section 4",
+        ))
+    return out
+
+
 @cache
 def _verify_cached(p: Params) -> tuple[Claim, ...]:
     claims: dict[str, Claim] = {}
@@ -493,8 +509,11 @@ def _verify_cached(p: Params) -> tuple[Claim, ...]:
     claims["thm1"] = _thm1(p, claims)
     claims["thm2"] = _thm2(p)
     claims["inc_xi6"] = _inconsistency(p, claims, holds)
+    obs = _section4(p)
+    for o in obs:
+        claims[o.id] = o
     eq_ids = sorted((k for k in claims if k.startswith("eq")), key=equation_number)
-    order = [*eq_ids, "cor1", "cor2", "thm1", "thm2", "thm3", "thm4", "inc_xi6"]
+    order = [*eq_ids, "cor1", "cor2", "thm1", "thm2", "thm3", "thm4", "inc_xi6", *(o.id for o in obs)]
     return tuple(claims[k] for k in order)
 
 

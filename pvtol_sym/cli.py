@@ -149,21 +149,18 @@ def _load_counterexample(p: Params, claim_id: str | None, path: str | None) -> d
         if not isinstance(data, dict):
             raise InputError(f"counterexample file {path} must hold a JSON object")
         return data
-    try:
-        from pvtol_sym.claims import verify_all
-    except ImportError:
-        raise InputError("the claims module is not available, so --from-claim cannot find counterexamples") from None
+    from pvtol_sym.claims import verify_all
+
     claims = verify_all(p)
     ids = [c.id for c in claims]
     for c in claims:
         if c.id == claim_id:
-            cx = getattr(c, "counterexample", None)
-            if not cx:
-                with_cx = [c2.id for c2 in claims if getattr(c2, "counterexample", None)]
+            if not c.counterexample:
+                with_cx = [c2.id for c2 in claims if c2.counterexample]
                 raise InputError(
                     f"claim {claim_id} has no counterexample; claims with one: {', '.join(with_cx) or 'none'}"
                 )
-            return {"id": claim_id, **dict(cx)}
+            return {"id": claim_id, **c.counterexample}
     raise InputError(f"unknown claim {claim_id!r}; known: {', '.join(ids)}")
 
 
