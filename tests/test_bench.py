@@ -16,8 +16,7 @@ from pvtol_sym import bench, codegen
 from pvtol_sym.cli import main
 from pvtol_sym.params import Params
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _c_support as cs
+from . import _c_support as cs
 
 try:
     codegen.find_compiler("gcc")

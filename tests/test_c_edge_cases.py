@@ -7,9 +7,7 @@ else |u| <= u_eps (controller only) -> PVTOL_ERR_SINGULAR; else a non-finite res
 
 from __future__ import annotations
 
-import sys
 import threading
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -20,8 +18,7 @@ from hypothesis import strategies as st
 from pvtol_sym import codegen, numeric
 from pvtol_sym.params import Params
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _c_support as cs
+from . import _c_support as cs
 
 OK, SINGULAR, NONFINITE, PARAM = 0, 1, 2, 3
 FUNCS = ("ctrl", "flat", "dyn")

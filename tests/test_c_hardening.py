@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -20,8 +19,7 @@ import pytest
 from pvtol_sym import codegen
 from pvtol_sym.params import Params
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _c_support as cs
+from . import _c_support as cs
 
 SAN_FLAGS = ("-fsanitize=address,undefined", "-fsanitize=float-divide-by-zero", "-fno-sanitize-recover=all",
              "-fno-omit-frame-pointer", "-g")

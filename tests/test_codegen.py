@@ -20,8 +20,7 @@ import pytest
 from pvtol_sym import casadi_model, codegen
 from pvtol_sym.params import Params
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _c_support as cs
+from . import _c_support as cs
 
 N_VEHICLES, PER_VEHICLE = 200, 500  # 1e5 samples
 TOL_DOUBLE = 1e-12
