@@ -9,6 +9,7 @@ operations has a rounding error of at most ~20 eps S = 4.4e-15 S, so at the floo
 from __future__ import annotations
 
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -271,3 +272,20 @@ def test_stage_in_the_pipeline(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) 
     for name in codegen.LIBRARY_FILES:
         assert (out / "c" / name).is_file()
         assert f'"c/{name}"' in manifest
+
+
+@pytest.mark.skipif(shutil.which("g++") is None, reason="g++ is not installed")
+def test_header_is_usable_from_cpp(gen_dir: Path, tmp_path: Path) -> None:
+    # Many firmware projects are C++: the header must compile as C++ and link against the C object.
+    obj = tmp_path / "pvtol.o"
+    subprocess.run(["gcc", *codegen.STRICT_CFLAGS, "-c", str(gen_dir / "pvtol_controller.c"), "-o", str(obj)],
+                   check=True, capture_output=True)
+    src = tmp_path / "main.cpp"
+    src.write_text('#include "pvtol_controller.h"\n#include "pvtol_params_default.h"\n'
+                   "int main() {\n  const pvtol_params p = PVTOL_PARAMS_DEFAULT;\n"
+                   "  pvtol_real s[8] = {0, 0, 0, 0, 0, 0, p.m * p.g, 0};\n  pvtol_real r[10] = {-1, 1.5};\n"
+                   "  pvtol_real out[2];\n  return pvtol_controller(&p, s, r, out) == PVTOL_OK ? 0 : 1;\n}\n")
+    exe = tmp_path / "main"
+    subprocess.run(["g++", "-std=c++11", "-pedantic", "-Wall", "-Wextra", "-Werror", "-I", str(gen_dir), str(src),
+                    str(obj), "-o", str(exe), "-lm"], check=True, capture_output=True)
+    assert subprocess.run([str(exe)], check=False).returncode == 0
