@@ -289,3 +289,11 @@ def test_header_is_usable_from_cpp(gen_dir: Path, tmp_path: Path) -> None:
     subprocess.run(["g++", "-std=c++11", "-pedantic", "-Wall", "-Wextra", "-Werror", "-I", str(gen_dir), str(src),
                     str(obj), "-o", str(exe), "-lm"], check=True, capture_output=True)
     assert subprocess.run([str(exe)], check=False).returncode == 0
+
+
+@pytest.mark.parametrize("flag", ["-ffast-math", "-ffinite-math-only"])
+def test_refuses_finite_math(gen_dir: Path, tmp_path: Path, flag: str) -> None:
+    # Under finite-math the NaN/inf guards would silently compile to nothing: the build must fail instead.
+    proc = subprocess.run(["gcc", "-std=c99", "-O2", flag, "-c", str(gen_dir / "pvtol_controller.c"),
+                           "-o", str(tmp_path / "x.o")], capture_output=True, text=True, check=False)
+    assert proc.returncode != 0 and "needs IEEE NaN and infinity" in proc.stderr
