@@ -227,8 +227,7 @@ def test_equal_to_casadi_function(c_results: dict[str, np.ndarray], samples: cs.
 
 def test_float_build_accuracy(clib_float: cs.CLib, samples: cs.Samples) -> None:
     # Compare on float-rounded inputs, so the measure is the library's own error, not input rounding.
-    sub = slice(0, 20_000)
-    P, S, R, W = (a[sub].astype(np.float32).astype(np.float64)
+    P, S, R, W = (a.astype(np.float32).astype(np.float64)
                   for a in (samples.params, samples.state, samples.ref, samples.inp))
     res = cs.call_batch(clib_float, P, S, R, W)
     assert np.all(res["codes"] == 0)
