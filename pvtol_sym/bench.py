@@ -165,16 +165,20 @@ class BenchResult:
 
 
 def run(p: Params, *, calls: int = 50_000, repeats: int = 201, cc: str | None = None,
-        py_calls: int = 2000, py_repeats: int = 7) -> BenchResult:
-    """Measure every variant (see the module docstring)."""
+        py_calls: int = 2000, py_repeats: int = 7, workdir: Path | None = None) -> BenchResult:
+    """Measure every variant (see the module docstring).
+
+    The library and the benchmark programs are built in ``workdir`` (default: a temporary folder, removed).
+    """
     rng = np.random.default_rng(0)
     s = numeric.hover_state(p) + rng.uniform(-0.1, 0.1, 8)
     r = numeric.hover_reference(-1.0, 1.5)
     pv = casadi_model.param_vector(p)
     f = casadi_model.controller_function()
     with tempfile.TemporaryDirectory(prefix="pvtol-bench-") as tmp:
-        c_double, check = _c_timings(p, calls, repeats, cc, False, Path(tmp))
-        c_float, check_f = _c_timings(p, calls, repeats, cc, True, Path(tmp))
+        work = Path(tmp) if workdir is None else Path(workdir)
+        c_double, check = _c_timings(p, calls, repeats, cc, False, work)
+        c_float, check_f = _c_timings(p, calls, repeats, cc, True, work)
     timings = [
         Timing("generated C (double)", c_double["generated"].min_ns, c_double["generated"].median_ns),
         Timing("hand-written C (double)", c_double["handwritten"].min_ns, c_double["handwritten"].median_ns),

@@ -54,8 +54,8 @@ def test_handwritten_baseline_is_the_same_law_with_the_same_guards(tmp_path: Pat
     assert np.all(out[~ok] == cs.SENTINEL)
 
 
-def test_bench_runs_and_reports(capsys: pytest.CaptureFixture[str]) -> None:
-    res = bench.run(Params(), calls=2000, repeats=3, py_calls=3, py_repeats=1)
+def test_bench_runs_and_reports(tmp_path: Path) -> None:
+    res = bench.run(Params(), calls=2000, repeats=3, py_calls=3, py_repeats=1, workdir=tmp_path)
     assert len(res.timings) == 7
     assert all(t.min_ns > 0 and t.median_ns >= t.min_ns for t in res.timings)
     assert res.ratio_handwritten > 0 and res.speedup_numpy > 0
