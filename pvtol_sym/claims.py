@@ -379,19 +379,6 @@ def _thm1(p: Params, comps: dict[str, Claim]) -> Claim:
     )
 
 
-def _circle(radius: float, omega: float, z0: float) -> Callable[[float], Array]:
-    def ref(t: float) -> Array:
-        c, s = np.cos(omega * t), np.sin(omega * t)
-        out = np.zeros(10)
-        for k in range(5):
-            # d^k/dt^k of R cos(wt) and R sin(wt) cycle through (c, -s, -c, s) and (s, c, -s, -c).
-            out[2 * k if k < 4 else 8] = radius * omega**k * (c, -s, -c, s, c)[k]
-            out[2 * k + 1 if k < 4 else 9] = radius * omega**k * (s, c, -s, -c, s)[k] + (z0 if k == 0 else 0.0)
-        return out
-
-    return ref
-
-
 def _thm2(p: Params) -> Claim:
     d = derive()
     r = d.readings["flat"]
@@ -399,12 +386,12 @@ def _thm2(p: Params) -> Claim:
     # Flat-reading error dynamics under (60): e' = A e - B K e + B [x_d'''', z_d''''] (xi_d' = A xi_d + B ref4).
     edot = r.A * e - r.B * (d.K * e) + r.B * d.ref4
     residual = sp.simplify(edot - (r.A - r.B * d.K) * e)
-    radius, omega, z0 = 1.0, 1.0, 2.0
-    k1, k2, k3, k4 = p.k_tra
-    pj = omega**4 - k3 * omega**2 + k1 + 1j * (k2 * omega - k4 * omega**3)
-    predicted = radius * omega**4 / abs(pj)
-    ref = _circle(radius, omega, z0)
-    s0 = numeric.flat_state_inverse(p, ref(0.0)[:8])
+    from pvtol_sym.trajectories import Circle, state_on_reference, steady_state_error_amplitude
+
+    radius, omega = 1.0, 1.0
+    ref = Circle(center=(0.0, 2.0), radius=radius, omega=omega)
+    predicted = steady_state_error_amplitude(p.k_tra, radius, omega)
+    s0 = state_on_reference(p, ref, 0.0)
     amp = {}
     for ff in (False, True):
         res = simulate(p, s0, ref, 60.0, dt=0.01, feedforward=ff)
@@ -416,7 +403,8 @@ def _thm2(p: Params) -> Claim:
         "thm2", "theorem", status,
         r"u_l = -K[\xi - \xi_d - \gamma_u] \Rightarrow \xi \to \xi^* = \xi_d + [0_5; g; 0_2]",
         r"\dot e = (A - BK) e + B\,[x_d^{(4)}, z_d^{(4)}]^T",
-        f"Derived error dynamics: e' = (A - BK) e + B [x_d'''', z_d'''']: the extra term is {latex(residual.T)}^T, "
+        f"Derived error dynamics: e' = (A - BK) e + B [x_d'''', z_d'''']: the extra term is "
+        f"{residual.T.tolist()[0]}, "
         f"so the error converges to 0 only under assumption (55) xi_d' = A xi_d, i.e. x_d'''' = z_d'''' = 0 "
         f"(polynomial references of degree <= 3); with the fourth derivatives fed forward it converges for any "
         f"smooth reference. Checked on a circle (R = {radius:g} m, omega = {omega:g} rad/s): predicted steady x-error "
@@ -534,13 +522,14 @@ def report_json(claims: list[Claim]) -> dict[str, object]:
 
 def summary_table(claims: list[Claim], brief: bool = True) -> str:
     """A fixed-width table for the terminal."""
-    lines = [f"{'id':<9}{'kind':<13}{'status':<13}detail", "-" * 100]
+    w = max(len(c.id) for c in claims) + 2
+    lines = [f"{'id':<{w}}{'kind':<13}{'status':<13}detail", "-" * 100]
     for c in claims:
         text = c.detail if not brief else (c.detail[:72] + "..." if len(c.detail) > 75 else c.detail)
-        lines.append(f"{c.id:<9}{c.kind:<13}{c.status:<13}{text}")
+        lines.append(f"{c.id:<{w}}{c.kind:<13}{c.status:<13}{text}")
         if not brief:
-            lines.append(f"{'':<35}printed: {c.printed}")
-            lines.append(f"{'':<35}derived: {c.derived}")
+            lines.append(f"{'':<{w + 26}}printed: {c.printed}")
+            lines.append(f"{'':<{w + 26}}derived: {c.derived}")
     counts = {s: sum(c.status == s for c in claims) for s in STATUSES}
     lines.append("-" * 100)
     lines.append(f"{len(claims)} claims: " + ", ".join(f"{n} {s}" for s, n in counts.items()))

@@ -70,6 +70,12 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     from pvtol_sym.claims import report_json, summary_table, verify_all
 
     claims = verify_all(params_from_args(args))
+    if args.claim:
+        known = {c.id: c for c in claims}
+        missing = [i for i in args.claim if i not in known]
+        if missing:
+            raise InputError(f"unknown claim id {', '.join(missing)}; known: {', '.join(known)}")
+        claims = [known[i] for i in args.claim]
     if args.json:
         print(json.dumps(report_json(claims), indent=2, sort_keys=True))
     else:
@@ -180,6 +186,7 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     v = sub.add_parser("verify", help="check every numbered equation and claim of the paper")
     v.add_argument("--json", action="store_true", help="machine-readable report")
     v.add_argument("--full", action="store_true", help="print printed/derived forms and details too")
+    v.add_argument("--claim", action="append", metavar="ID", help="only this claim (repeatable), e.g. thm3")
     _add_params(v)
     commands["verify"] = _cmd_verify
 
