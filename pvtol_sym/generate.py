@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from pvtol_sym.errors import InputError
 from pvtol_sym.outputs import atomic_dir, sha256_file, write_json
 from pvtol_sym.params import Params
 
@@ -62,10 +63,27 @@ def manifest(root: Path, params: Params) -> dict[str, object]:
     }
 
 
+def _check_replaceable(out: Path) -> None:
+    # The tree is replaced whole: never let "--out ." or a home folder be swapped for generated files.
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise InputError(f"--out {out}: exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not (out / "MANIFEST.json").is_file():
+        raise InputError(f"--out {out}: folder is not empty and holds no MANIFEST.json (not a pvtol-sym output "
+                         f"folder); refusing to replace it")
+
+
 def regenerate(out: Path, params: Params, log: Callable[[str], None] = print) -> list[str]:
-    """Run every stage into a temporary tree and swap it in for ``out``. Returns the summary lines."""
+    """Run every stage into a temporary tree and swap it in for ``out``. Returns the summary lines.
+
+    Raises
+    ------
+    InputError
+        If ``out`` exists but is not an earlier output folder (it would be replaced whole).
+    """
+    out = Path(out)
+    _check_replaceable(out)
     lines: list[str] = []
-    with atomic_dir(Path(out)) as tmp:
+    with atomic_dir(out) as tmp:
         for stage in stages():
             t0 = time.perf_counter()
             summary = stage.run(params, tmp)

@@ -38,6 +38,13 @@ def test_bad_input_is_one_line_and_exit_2(args: list[str], needle: str, tmp_path
     assert [p.name for p in tmp_path.iterdir()] == ["gen"]
 
 
+def test_all_refuses_to_replace_a_foreign_folder(tmp_path: Path) -> None:
+    (tmp_path / "thesis.tex").write_text("months of work\n")
+    r = run_cli("all", "--out", str(tmp_path))
+    assert r.returncode == 2 and "refusing to replace" in r.stderr
+    assert [p.name for p in tmp_path.iterdir()] == ["thesis.tex"]
+
+
 def test_unknown_option_is_one_line() -> None:
     r = run_cli("verify", "--bogus")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
