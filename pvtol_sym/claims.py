@@ -66,8 +66,8 @@ def printed_law(name: str) -> Law:
     """Control laws exactly as printed, to fly the paper's own equations.
 
     ``"eq87"``: eq (87) with xi computed correctly in the reading where its gravity term is right (xi_6 =
-    z'' + g), so the only remaining difference is its printed E^-1. ``"eq24+eq87"``: eq (87) fed with the
-    state of eq (24) as printed.
+    z'' + g), so the only remaining difference is its printed E^-1. ``"eq87-flat"``: the same with xi as eq (23)
+    defines it. ``"eq24+eq87"``: eq (87) fed with the state of eq (24) as printed.
     """
     e6 = np.zeros(8)
 
@@ -77,6 +77,8 @@ def printed_law(name: str) -> Law:
         e6[5] = p.g
         if name == "eq87":
             xi = numeric.flat_state(p, s) + e6
+        elif name == "eq87-flat":
+            xi = numeric.flat_state(p, s)
         elif name == "eq24+eq87":
             xi = np.array([x, z, dx, dz, u * sn / p.m, u * cs / p.m - p.g, -du * sn - u * dth * cs,
                            (du * cs - u * dth * sn) / p.m])
@@ -215,21 +217,6 @@ def _region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> l
     instant_radius = b / float(np.linalg.norm(c))
     out: list[Claim] = []
 
-    # eq76 read literally in the shifted coordinates puts the hover equilibrium on the boundary of Omega.
-    hover_alt = np.array([0.0, 0.0, p.g, 0.0])
-    literal_excludes_hover = not (np.linalg.norm(hover_alt) < p.g)
-    r76 = p.g
-    inside76 = r76 <= instant_radius
-    out.append(_eq_claim(
-        eq76, "conditional" if inside76 and literal_excludes_hover else ("confirmed" if inside76 else "refuted"),
-        rf"\|e_{{alt}}\| < g = {p.g:g}\ \text{{keeps }} \ddot z + g > 0 \text{{ at }} t=0",
-        f"Read in the error coordinates of eq (49) (Delta xi_alt, the error from hover), the ball ||e|| < g lies in "
-        f"the half-space z'' + g > 0 where u != 0 (distance from the origin to its boundary: {instant_radius:.6g} "
-        f">= {r76:.6g}), so it is a set of non-zero thrust at the initial instant. Read literally with xi_alt of "
-        f"the shifted state (xi_alt,3 = z'' + g), the hover equilibrium has ||xi_alt*|| = "
-        f"{np.linalg.norm(hover_alt):g} = g and is not inside Omega. Invariance is Theorem 3.",
-    ))
-
     ud = sp.Symbol("ud", real=True)
     thd = sp.Symbol("thd", real=True)
     r82_expr = sp.parse_expr(str(eq82.extra["radius"]), local_dict={"ud": ud, "thd": thd, "m": m, "g": g})
@@ -252,13 +239,16 @@ def _region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> l
          "control": "corrected", "singularity_reached": True, "what": "the state itself has u = 0"},
     ))
 
+    r76 = p.g  # the printed radius of (76)
     for thm, radius, ref, law_eq in (("thm3", r76, numeric.hover_reference(0.0, 0.0), "42"),
                                      ("thm4", r82, ref4, "60")):
         eqno = "76" if thm == "thm3" else "82"
         limit = (
-            f"The largest ball of initial altitude errors whose trajectories keep z'' + g > 0 (u != 0) has radius "
+            f"The largest ball of initial altitude errors from which z'' + g stays > 0 for all t (which guarantees "
+            f"u != 0, and is also necessary for it when the translation is at rest, as Omega allows) has radius "
             f"g / sup_t ||c^T exp(A_cl t)|| = {b:g} / {peak.gain:.9g} = {exact_radius:.9g} (peak at t = "
-            f"{peak.t:.6g} s); the claimed radius is {radius:.6g} ({radius / exact_radius:.4g} x the limit)."
+            f"{peak.t:.6g} s); the claimed radius is {radius:.6g} ({radius / exact_radius:.4g} x the limit)"
+            + (" at the paper's hover reference." if thm == "thm4" else ".")
         )
         cx = None
         if radius > exact_radius:
@@ -289,7 +279,31 @@ def _region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> l
             f"exact limit radius {exact_radius:.9g} vs claimed {radius:.6g}",
             detail, cx if refuted else None, "Theorem 3" if thm == "thm3" else "Theorem 4",
         ))
+    out.append(_eq76_claim(p, eq76, out[-2], instant_radius, exact_radius))
     return out
+
+
+def _eq76_claim(p: Params, eq76: PrintedEquation, thm3: Claim, instant_radius: float,
+                exact_radius: float) -> Claim:
+    """(76) is Theorem 3's region: its verdict is Theorem 3's, plus what the set means at t = 0."""
+    # Literally, in the shifted coordinates (xi_alt,3 = z'' + g): xi_alt = 0 is x'' = 0, z'' = -g, so u = 0,
+    # and the hover equilibrium xi_alt = (0, 0, g, 0) has norm g, on the boundary, outside the open ball.
+    xi_zero_shifted = np.zeros(8)
+    xi_zero_shifted[5] -= p.g  # back to flat coordinates
+    u_at_zero = float(p.m * np.hypot(xi_zero_shifted[4], xi_zero_shifted[5] + p.g))  # T^-1's u
+    hover_norm = float(np.linalg.norm([0.0, 0.0, p.g, 0.0]))
+    at_t0 = p.g <= instant_radius
+    return _eq_claim(
+        eq76, thm3.status,
+        rf"\text{{largest admissible ball radius}} = {exact_radius:.9g}\ \text{{vs}}\ g = {p.g:g}",
+        f"(76) is the region Theorem 3 claims; its verdict is Theorem 3's ({thm3.status}): trajectories from inside "
+        f"it reach u = 0 (counterexample below, replayed in the nonlinear loop). Only as a condition at t = 0, in the "
+        f"error coordinates of eq (49), does it keep u != 0 (distance from the origin to z'' = -g: "
+        f"{instant_radius:.6g} {'>=' if at_t0 else '<'} g). Read literally with xi_alt of the shifted state "
+        f"(xi_alt,3 = z'' + g), Omega even contains the singular state xi_alt = 0 (u = {u_at_zero:g}) and leaves "
+        f"the hover equilibrium (norm {hover_norm:g} = g) outside.",
+        thm3.counterexample,
+    )
 
 
 def _first_crossing(p: Params, e0: Array, b: float) -> float:
@@ -304,6 +318,59 @@ def _first_crossing(p: Params, e0: Array, b: float) -> float:
             return float(t)
         e = step @ e
     return float("nan")
+
+
+def _eq80_claim(p: Params, eq80: PrintedEquation, thm3: Claim) -> Claim:
+    """(80)-(81) bound ||xi_alt(t)|| by ||xi_alt,0||; that needs sup_t ||exp(A_cl t)|| <= 1."""
+    import scipy.linalg as sla
+
+    a = altitude.closed_loop(p)
+    ts = np.linspace(0.0, 30.0, 3001)
+    norms = [float(np.linalg.norm(sla.expm(a * t), 2)) for t in ts]
+    i = int(np.argmax(norms))
+    pl = np.array(_exact_lyapunov(_exact_channel(p.k_alt)).evalf(15).tolist(), dtype=float)
+    ev = np.linalg.eigvalsh(pl)
+    cx = thm3.counterexample
+    e0 = None
+    if cx is not None:
+        s0 = np.array(cx["initial_state"], dtype=float)
+        e0 = numeric.flat_state(p, s0)[1::2] - np.array(cx["reference"], dtype=float)[1:8:2]
+    v0 = float(e0 @ pl @ e0) if e0 is not None else float("nan")
+    lam_bound = float(ev[-1] * e0 @ e0) if e0 is not None else float("nan")
+    grows = norms[i] > 1.0
+    return _eq_claim(
+        eq80, "refuted" if grows else "confirmed",
+        rf"\sup_t \|e^{{A_{{cl}} t}}\|_2 = {norms[i]:.6g}\ (t = {ts[i]:.4g}\,\mathrm{{s}})",
+        f"The first inequality holds (V_alt decreases, V_alt(0) <= lambda_max ||xi_0||^2); the second, "
+        f"lambda_max ||xi_0||^2 <= V(xi, t), cannot hold for all t since V -> 0 (for thm3's start: V(0) = {v0:.6g}, "
+        f"lambda_max ||xi_0||^2 = {lam_bound:.6g}). What (81) needs is ||xi_alt(t)|| <= ||xi_alt,0||, i.e. "
+        f"sup_t ||exp(A_cl t)||_2 <= 1; it is {norms[i]:.6g} at t = {ts[i]:.4g} s (grid of 3001 points on [0, 30] s), "
+        f"so the error norm can grow by that factor; the correct bound from the Lyapunov function is "
+        f"sqrt(lambda_max/lambda_min) = {np.sqrt(ev[-1] / ev[0]):.6g} (Q = I). Counterexample: thm3's.",
+        thm3.counterexample if grows else None,
+    )
+
+
+def _translation_claim(p: Params) -> Claim:
+    """Section 3.4 and Conclusions: the translation dynamics stay globally asymptotically stable."""
+    d = derive()
+    r = d.readings["flat"]
+    acl = r.A - r.B * d.K
+    coupled = [(i + 1, j + 1) for i in range(0, 8, 2) for j in range(1, 8, 2) if acl[i, j] != 0 or acl[j, i] != 0]
+    decoupled = not coupled
+    poles = p.poles()["tra"]
+    return Claim(
+        "sec3_translation", "statement", "conditional" if decoupled and np.all(poles.real < 0) else "refuted",
+        r"\text{the singularity only affects the altitude; the translation stays globally asymptotically stable}",
+        r"\dot e_{tra} = (A_{tra} - B_{tra} K_1) e_{tra} \text{ while } u \neq 0",
+        f"The closed loop A - BK has no coupling between the x and z entries of xi (checked entry by entry: "
+        f"{'none' if decoupled else coupled}), and the translation poles are {_fmt_poles(poles)}: the translation "
+        f"error obeys a Hurwitz linear system, but only while the feedback exists, i.e. u != 0 (det E = u/J), and "
+        f"the singular set {{u = 0}} = {{x'' = 0, z'' = -g}} involves the translation state. An altitude-only "
+        f"condition (z'' + g > 0 for all t) is sufficient for it; without one the run ends at u = 0 (thm3), where "
+        f"tau = J(...)/u is undefined. Global asymptotic stability of the translation holds only under that condition.",
+        where="Section 3.4, Conclusions",
+    )
 
 
 def _cor1(eq19: Claim) -> Claim:
@@ -373,8 +440,9 @@ def _thm1(p: Params, comps: dict[str, Claim]) -> Claim:
         f"positive definite solutions (exact), so the linear loop is globally exponentially stable. The "
         f"equilibrium is (44) only with gamma_u = [0_5; g; 0_2] (the vector that (45) and (47) actually use) and "
         f"xi_6 read as z'' + g (see inc_xi6). With gamma_u as printed in (43) (g in entry 4), solving (45) puts "
-        f"the equilibrium altitude at z = {offset} = {offset_num:.6g} m instead of 0. 'Locally' refers "
-        f"to the region of Theorem 3 (refuted there).",
+        f"the equilibrium altitude at z = {offset} = {offset_num:.6g} m instead of 0. Local exponential "
+        f"stability of the nonlinear loop holds, since it equals the linear loop wherever u != 0; the size of the "
+        f"region is Theorem 3's claim, refuted there.",
         where="Theorem 1",
     )
 
@@ -383,9 +451,12 @@ def _thm2(p: Params) -> Claim:
     d = derive()
     r = d.readings["flat"]
     e = sp.Matrix(sp.symbols("e0:8"))
-    # Flat-reading error dynamics under (60): e' = A e - B K e + B [x_d'''', z_d''''] (xi_d' = A xi_d + B ref4).
-    edot = r.A * e - r.B * (d.K * e) + r.B * d.ref4
-    residual = sp.simplify(edot - (r.A - r.B * d.K) * e)
+    # Flat reading, law (60) without feed-forward: xi' = A xi + B u_l (derived from the plant), u_l = -K e, and
+    # the reference moves as xi_d' = [x_d', z_d', ..., x_d, z_d] (its own derivative, not A xi_d).
+    xi_d = d.ref
+    xi_d_dot = sp.Matrix([*xi_d[2:, 0], *d.ref4])
+    edot = r.A * (e + xi_d) + r.B * (-d.K * e) - xi_d_dot
+    residual = sp.expand(edot - (r.A - r.B * d.K) * e)
     from pvtol_sym.trajectories import Circle, state_on_reference, steady_state_error_amplitude
 
     radius, omega = 1.0, 1.0
@@ -402,12 +473,14 @@ def _thm2(p: Params) -> Claim:
     return Claim(
         "thm2", "theorem", status,
         r"u_l = -K[\xi - \xi_d - \gamma_u] \Rightarrow \xi \to \xi^* = \xi_d + [0_5; g; 0_2]",
-        r"\dot e = (A - BK) e + B\,[x_d^{(4)}, z_d^{(4)}]^T",
-        f"Derived error dynamics: e' = (A - BK) e + B [x_d'''', z_d'''']: the extra term is "
-        f"{residual.T.tolist()[0]}, "
-        f"so the error converges to 0 only under assumption (55) xi_d' = A xi_d, i.e. x_d'''' = z_d'''' = 0 "
-        f"(polynomial references of degree <= 3); with the fourth derivatives fed forward it converges for any "
-        f"smooth reference. Checked on a circle (R = {radius:g} m, omega = {omega:g} rad/s): predicted steady x-error "
+        r"\dot e = (A - BK) e - B\,[x_d^{(4)}, z_d^{(4)}]^T",
+        f"Derived error dynamics (flat reading, A and B derived from the plant, law (60) without feed-forward): "
+        f"e' = (A - BK) e + r with r = {residual.T.tolist()[0]}, so the error converges to 0 only under "
+        f"assumption (55) xi_d' = A xi_d, i.e. x_d'''' = z_d'''' = 0 (references cubic in t); with the fourth "
+        f"derivatives fed forward it converges for any smooth reference. The equilibrium is (61) only with xi_6 "
+        f"read as z'' + g and gamma_u = [0_5; g; 0_2] (see eq61); in flat coordinates the law is "
+        f"u_l = -K(xi - xi_d) and xi -> xi_d. Checked on a circle (R = {radius:g} m, omega = {omega:g} rad/s): "
+        f"predicted steady x-error "
         f"amplitude without feed-forward R w^4/|p(jw)| = {predicted:.6g} m; nonlinear simulation over the last "
         f"period of 60 s: {amp[False]:.6g} m without, {amp[True]:.2e} m with the feed-forward.",
         where="Theorem 2",
@@ -445,6 +518,74 @@ def _inconsistency(p: Params, comps: dict[str, Claim], holds: dict[str, tuple[st
     )
 
 
+def _eq87_diagnosis(p: Params, e: PrintedEquation, detail: str) -> tuple[str, dict[str, object]]:
+    """Locate the error of (87) (its matrix) and fly the printed law on the paper's own scenario."""
+    import dataclasses
+
+    matrix = str(e.extra["matrix"])
+    assert e.printed is not None and matrix in e.printed, "eq87: `matrix` must be a part of `printed`"
+    fixed = compare_equation(dataclasses.replace(e, printed=e.printed.replace(matrix, "Einv")))
+    d = derive()
+    printed_m = sp.parse_expr(matrix, local_dict={"th": STATE[4], "u": STATE[6], "J": J})
+    wrong = [f"({i + 1},{j + 1}): printed {printed_m[i, j]}, E^-1 {d.Einv[i, j]}"
+             for i in range(2) for j in range(2) if not equal(printed_m[i, j], d.Einv[i, j])[0]]
+    cx = _counterexample(p, numeric.hover_state(p), numeric.hover_reference(-1.0, 1.5), 25.0, "eq87",
+                         "the paper's Section 4 scenario flown with the printed law (87)")
+    flat = simulate(p, numeric.hover_state(p), numeric.hover_reference(-1.0, 1.5), 100.0, dt=0.05,
+                    control=printed_law("eq87-flat"))
+    lit = simulate(p, numeric.hover_state(p), numeric.hover_reference(-1.0, 1.5), 25.0,
+                   control=printed_law("eq24+eq87"))
+
+    def outcome(singular: bool, t: float | None, horizon: float) -> str:
+        return f"u = 0 at t = {t:.6g} s" if singular else f"no singularity in {horizon:g} s"
+
+    detail += (
+        f" With E^-1 of (21) in place of its printed matrix, (87) is {fixed.status}"
+        f" ({fixed.detail.split('. As printed')[0]}); the printed matrix differs from E^-1 in entry "
+        + "; ".join(wrong) + ". Flying the paper's own Section 4 scenario with (87) as printed: xi_6 read as "
+        f"z'' + g (only the matrix wrong): "
+        f"{outcome(bool(cx['singularity_reached']), cx['t_fail'], 25.0)}; "  # type: ignore[arg-type]
+        f"xi as eq (23) defines it: {outcome(flat.singular, flat.t_singular, 100.0)}; "
+        f"fed with eq (24) as printed: {outcome(lit.singular, lit.t_singular, 25.0)}. Figures 2-9 (u > 0 up to "
+        f"25 s) cannot have come from (87) as printed, so the sign is a typesetting error."
+    )
+    return detail, cx
+
+
+def _eq85_inherited(e85: PrintedEquation, e84: PrintedEquation) -> str:
+    """Is (85) what (84) as printed gives at u = 0? Then its error is inherited, not new."""
+    from pvtol_sym.equations import _namespace  # the parser namespace of the transcription
+
+    ns = _namespace("flat", {})
+    assert e84.printed is not None and e85.printed is not None
+    p84 = sp.parse_expr(e84.printed, local_dict=ns).subs(STATE[6], 0)
+    p85 = sp.parse_expr(e85.printed, local_dict=ns)
+    same, _ = equal(sp.Abs(p84), p85)
+    return (" (85) is |(84) as printed| at u = 0, so its error is inherited from (84)'s extra -g."
+            if same else " (85) does not even follow from (84) as printed.")
+
+
+def _eq43_hint() -> str:
+    d = derive()
+    gu = d.readings["shifted"].gamma_u
+    where = [i + 1 for i in range(8) if gu[i] != 0]
+    return (f" In the reading where gamma_u is non-zero (xi_6 = z'' + g) the derived gamma_u has g in entry "
+            f"{', '.join(map(str, where))} (the z'' slot), where (45)'s K32 g, (47), (61) and (87) use it; "
+            f"in flat coordinates gamma_u = 0.")
+
+
+def _eq45_last_member(p: Params) -> str:
+    """The last member of (45): (A - BK)^-1 [0_3; g; 0_3; -K32 g], with A, B, K derived."""
+    d = derive()
+    r = d.readings["flat"]  # A and B are the same in both readings
+    vec = sp.Matrix([0, 0, 0, g, 0, 0, 0, -GAIN_SYMBOLS["K32"] * g])
+    sol = (r.A - r.B * d.K).LUsolve(vec)
+    target = sp.Matrix([0, 0, 0, 0, 0, g, 0, 0])
+    ok, _ = equal(sp.Matrix([sp.cancel(v) for v in sol]), target)
+    return (" Its last member, xi = (A - BK)^-1 [0_3; g; 0_3; -K32 g], is " + ("indeed" if ok else "NOT")
+            + " [0_5; g; 0_2] (solved with the derived A, B and symbolic K): the algebra after the vector is right.")
+
+
 def _section4(p: Params) -> list[Claim]:
     """What Section 4's text says about its figures, measured on the simulated scenario."""
     from pvtol_sym.simulate import paper_section4_observations
@@ -474,18 +615,16 @@ def _verify_cached(p: Params) -> tuple[Claim, ...]:
         cx = None
         detail = c.detail
         if e.id == "eq87":
-            cx = _counterexample(p, numeric.hover_state(p), numeric.hover_reference(-1.0, 1.5), 25.0, "eq87",
-                                 "the paper's Section 4 scenario flown with the printed law (87)")
-            lit = simulate(p, numeric.hover_state(p), numeric.hover_reference(-1.0, 1.5), 25.0,
-                           control=printed_law("eq24+eq87"))
-            detail += (
-                " The printed E^-1 has +J cos(theta)/u in row 2, column 1; eq (21) (confirmed) has -J cos(theta)/u. "
-                "Flying the paper's own Section 4 scenario with (87) as printed: "
-                + (f"the thrust reaches u = 0 at t = {cx['t_fail']} s." if cx["singularity_reached"]
-                   else "no singularity in 25 s.")
-                + " With (24) as printed feeding (87): "
-                + (f"u = 0 at t = {lit.t_singular:.6g} s." if lit.singular else "no singularity in 25 s.")
-            )
+            detail, cx = _eq87_diagnosis(p, e, detail)
+        elif e.id == "eq85":
+            detail += _eq85_inherited(e, eqs["eq84"])
+        elif e.id == "eq54":
+            detail += (" (T is taken with its derived entries here; the typos of its printed entries are reported "
+                       "under eq24.) The reference must be built from the desired thrust: u, u' -> u_d, u_d'.")
+        elif e.id == "eq43":
+            detail += _eq43_hint()
+        elif e.id == "eq45":
+            detail += _eq45_last_member(p)
         claims[e.id] = _eq_claim(e, c.status, c.derived_latex, detail, cx)
     claims["eq39"] = _lyapunov_claim(eqs["eq39"], p.k_alt, "altitude")
     claims["eq40"] = _lyapunov_claim(eqs["eq40"], p.k_tra, "translation")
@@ -497,11 +636,14 @@ def _verify_cached(p: Params) -> tuple[Claim, ...]:
     claims["thm1"] = _thm1(p, claims)
     claims["thm2"] = _thm2(p)
     claims["inc_xi6"] = _inconsistency(p, claims, holds)
+    claims["eq80"] = _eq80_claim(p, eqs["eq80"], claims["thm3"])
+    claims["sec3_translation"] = _translation_claim(p)
     obs = _section4(p)
     for o in obs:
         claims[o.id] = o
     eq_ids = sorted((k for k in claims if k.startswith("eq")), key=equation_number)
-    order = [*eq_ids, "cor1", "cor2", "thm1", "thm2", "thm3", "thm4", "inc_xi6", *(o.id for o in obs)]
+    order = [*eq_ids, "cor1", "cor2", "thm1", "thm2", "thm3", "thm4", "inc_xi6", "sec3_translation",
+             *(o.id for o in obs)]
     return tuple(claims[k] for k in order)
 
 

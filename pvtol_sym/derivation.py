@@ -33,7 +33,7 @@ from pvtol_sym.model import (
     vector_field,
 )
 
-__all__ = ["READINGS", "Derivation", "Reading", "derive", "gain_matrix", "hover_state", "is_zero"]
+__all__ = ["READINGS", "Derivation", "Reading", "derive", "equilibrium", "gain_matrix", "hover_state", "is_zero"]
 
 READINGS = ("flat", "shifted")
 
@@ -94,7 +94,7 @@ class Reading:
     gamma: sp.Matrix  # eq (28)
     gamma_u: sp.Matrix  # eq (43): the value of xi at hover, which the regulator subtracts
     xi_star: sp.Matrix  # eq (44): equilibrium of (25) under (42), solved for
-    xi_star_tracking: sp.Matrix  # eq (61): equilibrium of the tracking loop, xi_d + gamma_u
+    xi_star_tracking: sp.Matrix  # eq (61): equilibrium of the tracking loop, solved for
     control_87: sp.Matrix  # [u'', tau] of eq (87) in this reading
 
 
@@ -143,6 +143,15 @@ def _linear_form(xi: sp.Matrix, xidot: sp.Matrix) -> tuple[sp.Matrix, sp.Matrix,
         if mat.free_symbols - {g}:
             raise AssertionError(f"{name} is not constant: {mat}")
     return a, b, gamma
+
+
+def equilibrium(a: sp.Matrix, b: sp.Matrix, k: sp.Matrix, gamma: sp.Matrix, gamma_u: sp.Matrix) -> sp.Matrix:
+    """Solve ``(A - B K) q + B K gamma_u + gamma = 0`` for q (eqs 45 and 66 set to zero)."""
+    q = sp.Matrix(sp.symbols("q0:8"))
+    sol = sp.solve(list((a - b * k) * q + b * k * gamma_u + gamma), list(q), dict=True)
+    if len(sol) != 1:
+        raise AssertionError(f"expected a unique equilibrium, got {sol}")
+    return sp.Matrix([sp.cancel(sol[0][qi]) for qi in q])
 
 
 @cache
@@ -203,17 +212,17 @@ def derive() -> Derivation:
         xidot = sp.Matrix([time_derivative(e, closed_field) for e in xi])
         A, B, gamma = _linear_form(xi, xidot)
         gamma_u = xi.subs(hover)
-        q = sp.Matrix(sp.symbols("q0:8"))
-        eqs = (A - B * K) * q + B * K * gamma_u + gamma
-        sol_star = sp.solve(list(eqs), list(q), dict=True)[0]
-        xi_star = sp.Matrix([sp.simplify(sol_star[qi]) for qi in q])
+        xi_star = equilibrium(A, B, K, gamma, gamma_u)
         # Tracking law: u_l = q_d'''' - K (true flat error); in this reading the true error is xi - offset - xi_d.
         u_law = -K * (xi - ref - gamma_u)
         # Left unsimplified: it is only ever compared (equal() does its own reduction) and rendered factored.
         control_87 = feedback.subs({ul1: u_law[0], ul2: u_law[1]}, simultaneous=True)
         xidot_open = sp.Matrix([time_derivative(e) for e in xi])
         readings[name] = Reading(
-            name, offset, xi, xidot_open, A, B, gamma, gamma_u, xi_star, ref + gamma_u, control_87
+            # Tracking error e = xi - xi_d with xi_d' = A xi_d (55) obeys the same equation as xi under (42),
+            # so its equilibrium is solved from the same system and shifted by xi_d.
+            name, offset, xi, xidot_open, A, B, gamma, gamma_u, xi_star, ref + equilibrium(A, B, K, gamma, gamma_u),
+            control_87,
         )
 
     return Derivation(

@@ -21,7 +21,7 @@ from itertools import product
 
 import sympy as sp
 
-from pvtol_sym.derivation import READINGS, Derivation, Reading, derive, is_zero
+from pvtol_sym.derivation import READINGS, Derivation, Reading, derive, equilibrium, is_zero
 from pvtol_sym.model import FLAT_SYMBOLS, GAIN_SYMBOLS, REF_SYMBOLS, STATE, J, m, symbols_namespace, th2
 from pvtol_sym.paper import PrintedEquation, printed_equations
 
@@ -212,8 +212,7 @@ def _holds(
         return not diffs, "; ".join(sorted(methods)), diffs
     assert eq.printed is not None and eq.derived is not None
     printed = _meaning(_parse(eq.printed, ns), reading, closed_by).subs(subs)
-    derived = q[eq.derived]
-    assert not callable(derived)
+    derived = _derived_value(eq.derived, reading, defined)
     derived = _meaning(derived, reading, closed_by).subs(subs)
     ok, method = equal(printed, derived)
     diffs = []
@@ -234,28 +233,51 @@ def _difference_text(printed: object, derived: object, limit: int = 160) -> str:
     try:
         p_e, d_e = sp.sympify(printed), sp.sympify(derived)
         if sp.count_ops(p_e) + sp.count_ops(d_e) > 200:
-            return ""  # too large to be read in a sentence; the report shows the derived form in full
+            return " (too long to print here)"
         d = sp.expand(_pythagoras(sp.expand(p_e - d_e)))
     except (TypeError, ValueError, sp.SympifyError):
         return ""
     text = f": printed {_short(p_e)}, derived {_short(d_e)}, printed - derived = {_short(d)}"
     if len(text) <= limit:
         return text
-    return f": printed - derived = {_short(d)}" if len(_short(d)) < limit else ""
+    return f": printed - derived = {_short(d)}" if len(_short(d)) < limit else " (too long to print here)"
 
 
 def _pythagoras(e: sp.Expr | sp.MatrixBase) -> sp.Expr | sp.MatrixBase:
     """sin^2 -> 1 - cos^2, enough to show a difference without trigsimp's phase-shifted forms."""
-    return e.replace(
-        lambda t: t.is_Pow and t.exp == 2 and isinstance(t.base, sp.sin),
-        lambda t: 1 - sp.cos(t.base.args[0]) ** 2,
-    )
+    def is_sin_power(t: sp.Basic) -> bool:
+        return bool(t.is_Pow and t.exp.is_Integer and t.exp >= 2 and isinstance(t.base, sp.sin))
+
+    for _ in range(8):  # sin^n -> sin^(n-2) (1 - cos^2), a power at a time
+        new = sp.expand(e.replace(is_sin_power,
+                                  lambda t: t.base ** (t.exp - 2) * (1 - sp.cos(t.base.args[0]) ** 2)))
+        if new == e:
+            break
+        e = new
+    return e
 
 
 def _short(e: object) -> str:
     if isinstance(e, sp.MatrixBase):
         return str(e.tolist())
     return sp.sstr(e)
+
+
+#: Derived quantities that the paper states in terms of a printed definition: an equilibrium claimed for
+#: (42) with gamma_u of (43) is solved with that gamma_u, so an error in (43) shows up here as it would for a reader.
+_DEPENDS: dict[str, tuple[str, ...]] = {"xi_star": ("gamma_u",), "xi_star_tracking": ("gamma_u",)}
+
+
+def _derived_value(name: str, reading: str, defined: dict[str, object]) -> sp.Expr | sp.MatrixBase:
+    q = derived_quantities(reading)
+    if name in _DEPENDS and "gamma_u" in defined:
+        gu = defined["gamma_u"]
+        assert isinstance(gu, sp.MatrixBase)
+        eq_ = equilibrium(q["A"], q["B"], q["K"], q["gamma"], sp.Matrix(gu))
+        return eq_ if name == "xi_star" else q["xi_d"] + eq_
+    value = q[name]
+    assert not callable(value)
+    return value
 
 
 def _derived_latex(eq: PrintedEquation, reading: str) -> str:
@@ -286,7 +308,8 @@ def compare_equation(eq: PrintedEquation, printed_defs: dict[str, str] | None = 
     """Check one printed equation: confirmed, conditional (name the extra assumption) or corrected."""
     if printed_defs is None:
         printed_defs = _printed_definitions(exclude=eq.id)
-    used = sorted(n for n in printed_defs if n != "T" and _uses(eq, n))
+    used = sorted(n for n in printed_defs
+                  if n != "T" and (_uses(eq, n) or n in _DEPENDS.get(eq.derived or "", ())))
     # Fewest changes first: as printed, then one name at a time with its derived value, then all of them.
     refs_modes: list[tuple[str, ...]] = [()] + [(n,) for n in used] + ([tuple(used)] if len(used) > 1 else [])
     assume_modes = [False, True] if eq.assume else [False]

@@ -4,6 +4,7 @@ verification report, written as an erratum of the paper)."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import sympy as sp
@@ -111,6 +112,11 @@ def equations_markdown(p: Params) -> str:
     return "\n".join(out)
 
 
+def _first_sentence(text: str) -> str:
+    # A sentence ends at ". " before a capital letter: "Fig. 7", "i.e. x" and "9.81" do not end one.
+    return re.split(r"(?<=\.)\s(?=[A-Z])", text, maxsplit=1)[0]
+
+
 def _md_escape(text: str) -> str:
     return text.replace("|", "\\|")
 
@@ -133,7 +139,7 @@ def claims_markdown(claims: list[Claim]) -> str:
         out.append(f"| {s} | {counts[s]} |")  # type: ignore[index]
     out += ["", "## Summary", "", "| id | where | status | finding |", "| --- | --- | --- | --- |"]
     for c in sorted(claims, key=lambda c: order[c.status]):
-        first = c.detail.split(". ")[0]
+        first = _first_sentence(c.detail)
         out.append(f"| {c.id} | {_md_escape(c.where)} | **{c.status}** | {_md_escape(first)} |")
     out += ["", "## Details", ""]
     for c in sorted(claims, key=lambda c: order[c.status]):
