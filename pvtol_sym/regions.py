@@ -1,0 +1,391 @@
+"""Certified regions of attraction of the altitude subsystem: quadratic SDPs, SOS, and the comparison.
+
+Quadratic sets ``{e : e^T P e <= level}`` (item 2 of issue 5):
+
+* ``paper``: ``P`` from the Lyapunov equation (39), ``A^T P + P A = -Q`` (default ``Q = I``), with the
+  largest level inside the thrust half-space, ``level = b^2 / (c^T P^-1 c)``;
+* SDPs in ``X = level P^-1`` (the ellipsoid ``{e^T X^-1 e <= 1}``), all subject to invariance
+  ``A X + X A^T + 2 beta X <= -eta X`` and containment ``c^T X c <= b^2``:
+  ``ball`` maximises ``t`` with ``X >= t I`` (radius ``sqrt(t)``), ``volume`` maximises ``log det X``,
+  ``direction`` maximises ``s`` with ``s d`` in the ellipsoid (``[[1, s d^T], [s d, X]] >= 0``).
+
+The SDPs run in the normalised error ``e / b`` (numbers of order one) with Clarabel, SCS as the fallback;
+``eta`` (1e-6) and ``Q >= eps I`` leave room for the rounding that :mod:`pvtol_sym.certificates` then checks
+exactly. Non-quadratic sets come from :mod:`pvtol_sym.sos`. :func:`analyse` runs everything and reports each
+certified set's ball radius and volume as ratios to the exact limit of :mod:`pvtol_sym.altitude`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cvxpy as cp
+import numpy as np
+import numpy.typing as npt
+import scipy.linalg as sla
+
+from pvtol_sym import altitude, certificates
+from pvtol_sym.errors import InputError
+from pvtol_sym.params import Params
+
+__all__ = [
+    "OBJECTIVES",
+    "Certified",
+    "RegionReport",
+    "analyse",
+    "lyapunov_p",
+    "sdp_quadratic",
+    "volume_ratios",
+    "write_stage",
+]
+
+Array = npt.NDArray[np.float64]
+OBJECTIVES = ("ball", "volume", "direction")
+#: Invariance margin of the SDPs (relative, normalised coordinates): room for the exact check after rounding.
+ETA = 1e-6
+
+
+def lyapunov_p(p: Params, q: npt.ArrayLike | None = None) -> Array:
+    """``P`` with ``A_cl^T P + P A_cl = -Q`` (eq 39; default ``Q = I``)."""
+    a = altitude.closed_loop(p)
+    qm = np.eye(4) if q is None else np.asarray(q, dtype=float)
+    if qm.shape != (4, 4) or not np.allclose(qm, qm.T) or np.min(np.linalg.eigvalsh(qm)) <= 0:
+        raise InputError("Q must be a symmetric positive definite 4x4 matrix")
+    pm = sla.solve_continuous_lyapunov(a.T, -qm)
+    return 0.5 * (pm + pm.T)
+
+
+def _check_decay(p: Params, decay: float) -> float:
+    d = float(decay)
+    slowest = -float(np.max(np.linalg.eigvals(altitude.closed_loop(p)).real))
+    if not math.isfinite(d) or d < 0:
+        raise InputError(f"decay rate must be >= 0, got {decay!r}")
+    if d >= slowest:
+        raise InputError(
+            f"decay rate {d:g} is infeasible: the slowest closed-loop pole has real part {-slowest:.6g} 1/s"
+        )
+    return d
+
+
+def sdp_quadratic(
+    p: Params,
+    objective: str = "ball",
+    u_min: float = 0.0,
+    direction: Sequence[float] | None = None,
+    decay: float = 0.0,
+    solver: str | None = None,
+) -> tuple[Array, str]:
+    """Solve one quadratic SDP; returns ``(P, solver)`` with ``P = X^-1`` in ``e`` coordinates (level 1).
+
+    Raises
+    ------
+    InputError
+        Unknown objective, bad direction, infeasible decay rate, or a solver that does not reach optimality.
+    """
+    if objective not in OBJECTIVES:
+        raise InputError(f"objective must be one of {', '.join(OBJECTIVES)}, got {objective!r}")
+    beta = _check_decay(p, decay)
+    a = altitude.closed_loop(p)
+    c, b = altitude.thrust_constraint(p, u_min)
+    x = cp.Variable((4, 4), symmetric=True)
+    cons = [
+        a @ x + x @ a.T + (2 * beta + ETA) * x << 0,
+        c @ x @ c <= 1.0 - 1e-7,
+        x >> 1e-9 * np.eye(4),
+    ]
+    if objective == "ball":
+        t = cp.Variable()
+        cons.append(x >> t * np.eye(4))
+        goal: Any = cp.Maximize(t)
+    elif objective == "volume":
+        goal = cp.Maximize(cp.log_det(x))
+    else:
+        if direction is None:
+            raise InputError("objective 'direction' needs --direction a,b,c,d")
+        dvec = np.asarray(direction, dtype=float)
+        if dvec.shape != (4,) or not np.all(np.isfinite(dvec)) or not np.any(dvec):
+            raise InputError("direction must be 4 finite numbers, not all zero")
+        dvec = dvec / np.linalg.norm(dvec)
+        s = cp.Variable()
+        cons.append(cp.bmat([[np.ones((1, 1)), s * dvec[None, :]], [s * dvec[:, None], x]]) >> 0)
+        goal = cp.Maximize(s)
+    prob = cp.Problem(goal, cons)
+    from pvtol_sym.sos import _solve
+
+    used, _ = _solve(prob, solver)
+    if x.value is None:
+        raise InputError(f"quadratic SDP ({objective}) returned no solution")
+    xv = 0.5 * (np.asarray(x.value) + np.asarray(x.value).T) * b * b
+    if np.min(np.linalg.eigvalsh(xv)) <= 0:
+        raise InputError(f"quadratic SDP ({objective}) returned a singular ellipsoid; no certificate")
+    return np.linalg.inv(xv), used
+
+
+@dataclass
+class Certified:
+    """A certificate and its exact check, with the sizes relative to the exact limit."""
+
+    name: str
+    cert: dict[str, Any]
+    check: certificates.CheckResult
+    ball_radius: float
+    volume: float | None = None
+    volume_ratio: float | None = None
+    volume_ratio_se: float | None = None
+    solver: str = ""
+
+    @property
+    def verified(self) -> bool:
+        return self.check.verified
+
+
+@dataclass
+class RegionReport:
+    """Everything ``pvtol-sym region`` prints and the ``certificates`` stage writes."""
+
+    params: Params
+    u_min: float
+    limit: altitude.ExactLimit
+    results: list[Certified] = field(default_factory=list)
+    verdicts: dict[str, dict[str, object]] = field(default_factory=dict)
+    volume_box: list[float] = field(default_factory=list)
+    volume_samples: int = 0
+    volume_limit_fraction: float = math.nan
+    errors: list[str] = field(default_factory=list)
+
+    def by_name(self, name: str) -> Certified:
+        return next(r for r in self.results if r.name == name)
+
+    def best(self) -> Certified | None:
+        ok = [r for r in self.results if r.verified]
+        return max(ok, key=lambda r: r.ball_radius) if ok else None
+
+    def best_quadratic(self) -> Certified | None:
+        ok = [r for r in self.results if r.verified and r.cert["kind"] == "quadratic" and r.name.startswith("ball")]
+        return max(ok, key=lambda r: r.ball_radius) if ok else None
+
+    def _entry(self, r: Certified) -> dict[str, object]:
+        out: dict[str, object] = {
+            "name": r.name,
+            "kind": r.cert["kind"],
+            "method": r.cert["method"],
+            "ball_radius": r.ball_radius,
+            "ball_ratio": r.ball_radius / self.limit.radius,
+            "verified": r.verified,
+            "failed_checks": r.check.failed,
+            "solver": r.solver,
+        }
+        if r.cert["kind"] == "quadratic":
+            out["P"] = r.cert["P"]
+            out["level"] = r.cert["level"]
+            out["volume"] = r.volume
+        else:
+            out["degree"] = r.cert["degree"]
+        if r.volume_ratio is not None:
+            out["volume_ratio_in_box"] = r.volume_ratio
+            out["volume_ratio_in_box_se"] = r.volume_ratio_se
+        return out
+
+    def as_json(self) -> dict[str, object]:
+        radii = altitude.paper_claim_radii(self.params)
+        quad = self.best_quadratic()
+        best = self.best()
+        return {
+            "quadratic": self._entry(quad) if quad else None,
+            "best": self._entry(best) if best else None,
+            "results": [self._entry(r) for r in self.results],
+            "exact_limit_radius": self.limit.radius,
+            "exact_limit": self.limit.as_dict(),
+            "paper_claim_radius": radii["eq76"],
+            "paper_claim_radius_eq82": radii["eq82"],
+            "paper_verdicts": self.verdicts,
+            "volume_estimate": {
+                "method": "Monte Carlo, uniform samples in the box |e_i| <= half_widths[i]; ratio = "
+                "(samples in the certified set) / (samples in O_inf); O_inf membership on a time grid",
+                "half_widths": self.volume_box,
+                "samples": self.volume_samples,
+                "o_inf_fraction_of_box": self.volume_limit_fraction,
+            },
+            "u_min": self.u_min,
+            "errors": self.errors,
+        }
+
+    def summary_lines(self) -> list[str]:
+        lines = [
+            f"exact limit (largest ball in O_inf): r* = {self.limit.radius:.6f} "
+            f"(bracket width {self.limit.radius_upper - self.limit.radius_lower:.1e}), peak gain "
+            f"{self.limit.peak.gain:.6f} at t = {self.limit.peak.t:.4f} s",
+        ]
+        for r in self.results:
+            status = "certified" if r.verified else "NOT verified (" + "; ".join(r.check.failed) + ")"
+            vol = f", volume ratio {r.volume_ratio:.3f}" if r.volume_ratio is not None else ""
+            lines.append(
+                f"{r.name:<14} ball radius {r.ball_radius:.6f} = {r.ball_radius / self.limit.radius:.6f} r*{vol}: {status}"
+            )
+        for name, v in self.verdicts.items():
+            word = "holds" if v["inside"] else "FAILS"
+            extra = ""
+            if not v["inside"]:
+                ce = v["counterexample"]
+                assert isinstance(ce, dict)
+                extra = f"; counterexample |e0| = {ce['norm']:.4f} reaches u = u_min at t = {ce['t_violation']:.4f} s"
+            lines.append(f"paper {name}: ball radius {v['radius']:.4g} = {v['ratio']:.4f} r*: {word}{extra}")
+        lines.extend(f"error: {e}" for e in self.errors)
+        return lines
+
+
+def _quadratic(p: Params, name: str, pm: Array, u_min: float, decay: float, solver: str) -> Certified:
+    cert = certificates.build_quadratic(p, pm, u_min, method=name, decay=decay)
+    check = certificates.verify(cert)
+    return Certified(name, cert, check, certificates.quadratic_ball_radius(cert), cert["summary"]["volume"], solver=solver)
+
+
+def analyse(
+    p: Params,
+    u_min: float = 0.0,
+    objective: str | None = None,
+    direction: Sequence[float] | None = None,
+    decay: float = 0.0,
+    sos_degrees: Sequence[int] = (4, 6),
+    volume_samples: int = 20000,
+    seed: int = 5,
+    verdicts: bool = True,
+) -> RegionReport:
+    """Compute the exact limit, the certificates (each exactly checked), volume ratios and paper verdicts.
+
+    ``objective=None`` runs the paper's construction and the ``ball`` and ``volume`` SDPs (plus
+    ``direction`` if a direction is given); otherwise the paper's construction, the ``ball`` SDP (needed for
+    the ``quadratic`` entry) and the requested objective.
+    """
+    try:
+        u_min = altitude._check_u_min(p, u_min)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
+    _check_decay(p, decay)
+    rep = RegionReport(p, u_min, altitude.exact_limit(p, u_min))
+    rep.results.append(_quadratic(p, "paper-Q=I", lyapunov_p(p), u_min, 0.0, "lyapunov"))
+    objs = ["ball", "volume"] if objective is None else ["ball", objective]
+    if objective is None and direction is not None:
+        objs.append("direction")
+    for obj in dict.fromkeys(objs):
+        pm, used = sdp_quadratic(p, obj, u_min, direction, decay)
+        label = obj if decay == 0 else f"{obj}-decay"
+        rep.results.append(_quadratic(p, label, pm, u_min, decay, used))
+    from pvtol_sym import sos
+
+    a = altitude.closed_loop(p)
+    c, _ = altitude.thrust_constraint(p, u_min)
+    for deg in sos_degrees:
+        try:
+            sol = sos.solve_sos_ball(a, c, deg)
+        except InputError as exc:
+            rep.errors.append(f"SOS degree {deg}: {exc}")
+            continue
+        cert = certificates.build_sos(p, sol, u_min)
+        check = certificates.verify(cert)
+        rep.results.append(Certified(f"sos-{deg}", cert, check, certificates.certified_radius(cert), solver=sol.solver))
+    if volume_samples > 0:
+        volume_ratios(rep, volume_samples, seed)
+    if verdicts:
+        for key, radius in altitude.paper_claim_radii(p).items():
+            rep.verdicts[key] = altitude.paper_region_verdict(p, radius, u_min)
+    return rep
+
+
+# --- membership tests and volume ratios ----------------------------------------------------------------
+
+
+def members(cert: dict[str, Any], e: npt.ArrayLike) -> npt.NDArray[np.bool_]:
+    """Floating-point membership of points ``(N, 4)`` in a certificate's set (for sampling and plots)."""
+    e = np.atleast_2d(np.asarray(e, dtype=float))
+    return values(cert, e) <= 1.0
+
+
+def values(cert: dict[str, Any], e: npt.ArrayLike) -> Array:
+    """The certificate's function scaled so that the set is ``{value <= 1}``."""
+    e = np.atleast_2d(np.asarray(e, dtype=float))
+    if cert["kind"] == "quadratic":
+        pm = np.array([[float(certificates._frac(x, "P")) for x in row] for row in cert["P"]])
+        level = float(certificates._frac(cert["level"], "level"))
+        return np.asarray(np.einsum("ni,ij,nj->n", e, pm, e) / level)
+    b = float(certificates._frac(cert["constraint"]["b"], "b"))
+    y = e / b
+    terms = np.array(cert["V"]["terms"], dtype=float)
+    coeffs = np.array([float(certificates._frac(x, "V")) for x in cert["V"]["coeffs"]])
+    mon = np.prod(y[:, None, :] ** terms[None, :, :], axis=2)
+    return np.asarray(mon @ coeffs)
+
+
+__all__ += ["members", "values"]
+
+
+def volume_ratios(rep: RegionReport, n: int = 20000, seed: int = 5) -> None:
+    """Monte Carlo volume of each certified set relative to ``O_inf`` inside a box (``O_inf`` is unbounded).
+
+    The box half-widths are the per-axis extents of the largest certified quadratic ellipsoid
+    (``sqrt(level (P^-1)_ii)``), but at least ``1.5 r*``: a box that contains the quadratic sets, so their
+    ratios are of whole sets; SOS sets and ``O_inf`` are clipped to the box.
+    """
+    widths = np.full(4, 1.5 * rep.limit.radius)
+    for r in rep.results:
+        if r.verified and r.cert["kind"] == "quadratic":
+            pm = np.array([[float(certificates._frac(x, "P")) for x in row] for row in r.cert["P"]])
+            level = float(certificates._frac(r.cert["level"], "level"))
+            widths = np.maximum(widths, np.sqrt(level * np.diag(np.linalg.inv(pm))))
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(-1.0, 1.0, size=(n, 4)) * widths
+    inside, _ = altitude.admissible(rep.params, pts, rep.u_min)
+    n_lim = int(np.count_nonzero(inside))
+    rep.volume_box = [float(w) for w in widths]
+    rep.volume_samples = n
+    rep.volume_limit_fraction = n_lim / n
+    for r in rep.results:
+        if not r.verified or n_lim == 0:
+            continue
+        k = int(np.count_nonzero(members(r.cert, pts) & inside))
+        ratio = k / n_lim
+        r.volume_ratio = ratio
+        r.volume_ratio_se = math.sqrt(max(ratio * (1 - ratio), 1.0 / n_lim) / n_lim)
+
+
+# --- the pvtol-sym all stage ---------------------------------------------------------------------------
+
+
+def write_stage(p: Params, out: Path) -> str:
+    """``Stage("certificates")``: write ``certificates/*.json``, ``certificates/summary.json``, the figures."""
+    rep = analyse(p)
+    folder = out / "certificates"
+    folder.mkdir(parents=True, exist_ok=True)
+    for r in rep.results:
+        if r.verified:
+            certificates.write(folder / f"{r.name}.json", r.cert)
+    from pvtol_sym.outputs import write_json
+
+    write_json(folder / "summary.json", _round_floats(rep.as_json()))
+    from pvtol_sym import region_plots
+
+    figs = region_plots.write_figures(rep, out / "figures")
+    best = rep.best()
+    quad = rep.best_quadratic()
+    n_ok = sum(r.verified for r in rep.results)
+    return (
+        f"{n_ok}/{len(rep.results)} certificates verified; best {best.name if best else '-'} "
+        f"{(best.ball_radius / rep.limit.radius) if best else 0:.4f} r*, quadratic "
+        f"{(quad.ball_radius / rep.limit.radius) if quad else 0:.4f} r* (r* = {rep.limit.radius:.4f}); "
+        f"{len(figs)} figures"
+    )
+
+
+def _round_floats(obj: Any, digits: int = 10) -> Any:
+    """Round floats for the summary file: the last bits of a solver's output are not reproducible."""
+    if isinstance(obj, float):
+        return float(f"{obj:.{digits}g}") if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _round_floats(v, digits) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_round_floats(v, digits) for v in obj]
+    return obj
