@@ -17,6 +17,7 @@ eigenvalue ``l`` whose eigenvector ``v`` has ``c^T v != 0``: along ``-sign(c^T v
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from fractions import Fraction
@@ -37,6 +38,7 @@ __all__ = [
     "ThrustConstraint",
     "admissible",
     "closed_loop",
+    "closed_loop_exact",
     "derive_thrust_constraint",
     "embed_error",
     "exact_limit",
@@ -68,8 +70,6 @@ def closed_loop_exact(p: Params) -> exact.Matrix:
     a[3] = [-exact.frac_from_float(k) for k in p.k_alt]
     return a
 
-
-__all__ += ["closed_loop_exact"]
 
 
 @dataclass(frozen=True)
@@ -103,6 +103,7 @@ def _check_u_min(p: Params, u_min: float) -> float:
     return v
 
 
+@functools.lru_cache(maxsize=32)
 def derive_thrust_constraint(p: Params, u_min: float = 0.0) -> ThrustConstraint:
     """Derive the thrust half-space from the flat map with SymPy, exactly in the vehicle's parameters.
 
@@ -272,7 +273,7 @@ def peak_output_gain(a: Array, c: Array, t_max: float | None = None, n_grid: int
     if t_max is not None:
         horizon = max(horizon, float(t_max))
     a_t = a.T
-    kappa = 2.0 * (np.linalg.norm(a, 2) ** 2 + np.linalg.norm(a @ a, 2)) * (1 + 1e-12)
+    kappa = 2.0 * float(np.linalg.norm(a, 2) ** 2 + np.linalg.norm(a @ a, 2)) * (1 + 1e-12)
     intervals = [(0.0, horizon)]
     n = n_grid
     best_f, best_t = c_norm**2, 0.0
@@ -347,8 +348,9 @@ class ExactLimit:
         }
 
 
+@functools.lru_cache(maxsize=32)
 def exact_limit(p: Params, u_min: float = 0.0) -> ExactLimit:
-    """The exact-limit ball radius for the vehicle's altitude gains and thrust floor."""
+    """The exact-limit ball radius for the vehicle's altitude gains and thrust floor (cached per arguments)."""
     c, b = thrust_constraint(p, u_min)
     peak = peak_output_gain(closed_loop(p), c)
     return ExactLimit(b / peak.gain, b / peak.upper, b / peak.gain, peak, b, float(u_min))
@@ -377,7 +379,9 @@ def _output_rows(a: Array, c: Array, ts: Array) -> Array:
     return rows
 
 
-def admissible(p: Params, e0: npt.ArrayLike, u_min: float = 0.0, dt: float = 0.005) -> tuple[Array, Array]:
+def admissible(
+    p: Params, e0: npt.ArrayLike, u_min: float = 0.0, dt: float = 0.005
+) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
     """Classify initial errors ``(N, 4)`` as inside ``O_inf`` (True) or not, with an uncertainty flag.
 
     ``max_t c^T exp(A t) e0`` is evaluated on a grid of spacing ``dt`` up to the horizon where the tail bound
@@ -399,8 +403,9 @@ def admissible(p: Params, e0: npt.ArrayLike, u_min: float = 0.0, dt: float = 0.0
     horizon = max(math.log(max(tb.k * rmax / b, 1.0)) / tb.alpha, dt) + dt
     ts = np.arange(0.0, horizon + dt, dt)
     rows = _output_rows(a, c, ts)
-    y = e0 @ rows.T
-    ymax = np.max(y, axis=1)
+    ymax = np.full(e0.shape[0], -np.inf)
+    for k in range(0, ts.size, 256):  # chunks over time: an (N, T) array would not fit for large N
+        ymax = np.maximum(ymax, np.max(e0 @ rows[k : k + 256].T, axis=1))
     # ||c^T A^2 exp(A t)|| <= ||A^2|| k exp(-alpha t) <= ||A^2|| k: a bound on y'' per unit ||e0||.
     slack = np.linalg.norm(a @ a, 2) * tb.k * norms * dt * dt / 8.0
     inside = ymax <= b
@@ -497,7 +502,7 @@ def paper_region_verdict(
         return float(w @ e), e
 
     ts = np.linspace(0.0, max(lim.peak.horizon, 1.0), 2001)
-    vals = [peak_for(float(t))[0] for t in ts]
+    vals = [float(w @ _max_over_ball_and_floor(w, rho, floor)) for w in _output_rows(a, c, ts)]
     i = int(np.argmax(vals))
     res = minimize_scalar(
         lambda t: -peak_for(t)[0], bounds=(ts[max(i - 1, 0)], ts[min(i + 1, ts.size - 1)]), method="bounded"

@@ -46,10 +46,12 @@ __all__ = [
     "CheckResult",
     "build_quadratic",
     "build_sos",
+    "certified_radius",
     "load",
     "quadratic_ball_radius",
     "verify",
     "verify_file",
+    "write",
 ]
 
 FORMAT = "pvtol-sym altitude certificate"
@@ -141,7 +143,9 @@ def _round_down(x: Fraction, digits: int = DIGITS) -> Fraction:
     return q
 
 
-def build_quadratic(p: Params, p_matrix: npt.ArrayLike, u_min: float, method: str, decay: float = 0.0) -> dict[str, Any]:
+def build_quadratic(
+    p: Params, p_matrix: npt.ArrayLike, u_min: float, method: str, decay: float = 0.0
+) -> dict[str, Any]:
     """Round ``P`` to rationals, pick the largest safe level and ball radius, and write the certificate.
 
     The level is ``b^2 / (c^T P^-1 c)`` computed exactly for the rounded ``P``, shrunk by ``1e-9`` (relative)
@@ -212,7 +216,9 @@ def build_sos(p: Params, sol: Any, u_min: float) -> dict[str, Any]:
 _GRAM_NAMES = ("containment", "decrease", "ball")
 
 
-def _sos_targets(v: exact.Poly, a: exact.Matrix, c: Sequence[Fraction], gamma: Fraction, degree: int) -> list[exact.Poly]:
+def _sos_targets(
+    v: exact.Poly, a: exact.Matrix, c: Sequence[Fraction], gamma: Fraction, degree: int
+) -> list[exact.Poly]:
     n = len(c)
     cpow = exact.poly_pow(exact.linear_poly(c), degree, n)
     norm2 = exact.poly_add(*[{tuple(2 if j == i else 0 for j in range(n)): Fraction(1)} for i in range(n)])
@@ -244,8 +250,6 @@ def write(path: Path, cert: dict[str, Any]) -> None:
 
     write_json(path, cert)
 
-
-__all__ += ["write"]
 
 
 # --- reading and checking --------------------------------------------------------------------------------
@@ -354,7 +358,9 @@ def verify(cert: dict[str, Any]) -> CheckResult:
     return _verify_sos(cert, a, c, b)
 
 
-def _verify_quadratic(cert: dict[str, Any], a: exact.Matrix, c: list[Fraction], b: Fraction, decay: Fraction) -> CheckResult:
+def _verify_quadratic(
+    cert: dict[str, Any], a: exact.Matrix, c: list[Fraction], b: Fraction, decay: Fraction
+) -> CheckResult:
     pm = _matrix(_get(cert, "P"), 4, "P")
     level = _frac(_get(cert, "level"), "level")
     r2 = _frac(_get(cert, "ball_radius_squared"), "ball_radius_squared")
@@ -374,7 +380,8 @@ def _verify_quadratic(cert: dict[str, Any], a: exact.Matrix, c: list[Fraction], 
     s = sum((ci * yi for ci, yi in zip(c, y, strict=True)), Fraction(0))
     inside = level > 0 and b > 0 and level * s < b * b
     res.add("level set strictly inside c^T e < b", inside, "level * c^T P^-1 c < b^2")
-    ball = r2 > 0 and exact.is_positive_definite([[level * (i == j) - r2 * pm[i][j] for j in range(4)] for i in range(4)])
+    shifted = [[level * (i == j) - r2 * pm[i][j] for j in range(4)] for i in range(4)]
+    ball = r2 > 0 and exact.is_positive_definite(shifted)
     res.add("ball of radius^2 = ball_radius_squared inside the level set", ball, "level I - r^2 P > 0")
     return res
 
@@ -445,5 +452,3 @@ def certified_radius(cert: dict[str, Any]) -> float:
     b = exact.parse_fraction(cert["constraint"]["b"], "b")
     return float(b * exact.parse_fraction(cert["ball_radius_normalised"], "ball_radius_normalised"))
 
-
-__all__ += ["certified_radius"]

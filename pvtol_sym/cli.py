@@ -75,6 +75,50 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     return 0
 
 
+def _float_arg(text: str, name: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise InputError(f"{name} must be a number, got {text!r}") from None
+
+
+def _cmd_region(args: argparse.Namespace) -> int:
+    from pvtol_sym.regions import analyse
+
+    p = params_from_args(args)
+    direction = None
+    if args.direction is not None:
+        direction = parse_gains(args.direction, "direction")
+        if len(direction) != 4:
+            raise InputError(f"direction needs 4 numbers (a,b,c,d), got {len(direction)}")
+    rep = analyse(
+        p,
+        u_min=_float_arg(args.u_min, "u-min"),
+        objective=args.objective,
+        direction=direction,
+        decay=_float_arg(args.decay, "decay"),
+        volume_samples=args.samples,
+    )
+    if args.json:
+        print(json.dumps(rep.as_json(), indent=2, sort_keys=True))
+    else:
+        print("\n".join(rep.summary_lines()))
+    return 0
+
+
+def _cmd_check_certificate(args: argparse.Namespace) -> int:
+    from pvtol_sym.certificates import verify_file
+
+    res = verify_file(Path(args.file))
+    for name, ok, detail in res.checks:
+        print(f"{'pass' if ok else 'FAIL'}  {name}" + (f"  ({detail})" if detail else ""))
+    if res.verified:
+        print(f"{args.file}: verified ({res.kind} certificate, every check exact)")
+        return 0
+    print(f"{args.file}: NOT verified: failed {'; '.join(res.failed)}")
+    return 1
+
+
 Command = Callable[[argparse.Namespace], int]
 
 
@@ -93,6 +137,21 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     v.add_argument("--full", action="store_true", help="print printed/derived forms and details too")
     _add_params(v)
     commands["verify"] = _cmd_verify
+
+    r = sub.add_parser("region", help="certified regions of the altitude subsystem vs the exact limit")
+    r.add_argument("--json", action="store_true", help="machine-readable report")
+    r.add_argument("--u-min", default="0", help="thrust floor u_min [N] (default %(default)s: the singularity)")
+    r.add_argument("--objective", choices=["ball", "volume", "direction"], default=None,
+                   help="quadratic SDP objective (default: ball and volume)")
+    r.add_argument("--direction", default=None, metavar="a,b,c,d", help="error direction for --objective direction")
+    r.add_argument("--decay", default="0", help="required decay rate of the quadratic certificates [1/s]")
+    r.add_argument("--samples", type=int, default=20000, help="Monte Carlo samples for the volume ratios")
+    _add_params(r)
+    commands["region"] = _cmd_region
+
+    c = sub.add_parser("check-certificate", help="re-check a certificate file exactly (exit 0/1/2)")
+    c.add_argument("file", help="a certificates/*.json file")
+    commands["check-certificate"] = _cmd_check_certificate
 
     return ap, commands
 

@@ -17,8 +17,10 @@ __all__ = [
     "Poly",
     "format_fraction",
     "frac_from_float",
+    "gram_polynomial",
     "is_positive_definite",
     "ldl_pivots",
+    "linear_poly",
     "mat_add",
     "mat_mul",
     "mat_scale",
@@ -210,5 +212,3 @@ def linear_poly(coeffs: Iterable[Fraction]) -> Poly:
     n = len(cs)
     return _clean({tuple(1 if j == i else 0 for j in range(n)): c for i, c in enumerate(cs)})
 
-
-__all__ += ["gram_polynomial", "linear_poly"]

@@ -33,11 +33,12 @@ class Stage:
 
 def stages() -> list[Stage]:
     """The generators of ``pvtol-sym all``, in order."""
-    from pvtol_sym import report
+    from pvtol_sym import regions, report
 
     return [
         Stage("equations", report.write_equations),
         Stage("claims", report.write_claims),
+        Stage("certificates", regions.write_stage),
     ]
 
 

@@ -38,7 +38,9 @@ __all__ = [
     "RegionReport",
     "analyse",
     "lyapunov_p",
+    "members",
     "sdp_quadratic",
+    "values",
     "volume_ratios",
     "write_stage",
 ]
@@ -223,9 +225,8 @@ class RegionReport:
         for r in self.results:
             status = "certified" if r.verified else "NOT verified (" + "; ".join(r.check.failed) + ")"
             vol = f", volume ratio {r.volume_ratio:.3f}" if r.volume_ratio is not None else ""
-            lines.append(
-                f"{r.name:<14} ball radius {r.ball_radius:.6f} = {r.ball_radius / self.limit.radius:.6f} r*{vol}: {status}"
-            )
+            ratio = r.ball_radius / self.limit.radius
+            lines.append(f"{r.name:<14} ball radius {r.ball_radius:.6f} = {ratio:.6f} r*{vol}: {status}")
         for name, v in self.verdicts.items():
             word = "holds" if v["inside"] else "FAILS"
             extra = ""
@@ -239,9 +240,11 @@ class RegionReport:
 
 
 def _quadratic(p: Params, name: str, pm: Array, u_min: float, decay: float, solver: str) -> Certified:
-    cert = certificates.build_quadratic(p, pm, u_min, method=name, decay=decay)
+    method = "lyapunov-eq39-Q=I" if name == "paper" else f"sdp-{name}"
+    cert = certificates.build_quadratic(p, pm, u_min, method=method, decay=decay)
     check = certificates.verify(cert)
-    return Certified(name, cert, check, certificates.quadratic_ball_radius(cert), cert["summary"]["volume"], solver=solver)
+    radius = certificates.quadratic_ball_radius(cert)
+    return Certified(name, cert, check, radius, cert["summary"]["volume"], solver=solver)
 
 
 def analyse(
@@ -267,7 +270,7 @@ def analyse(
         raise InputError(str(exc)) from None
     _check_decay(p, decay)
     rep = RegionReport(p, u_min, altitude.exact_limit(p, u_min))
-    rep.results.append(_quadratic(p, "paper-Q=I", lyapunov_p(p), u_min, 0.0, "lyapunov"))
+    rep.results.append(_quadratic(p, "paper", lyapunov_p(p), u_min, 0.0, "lyapunov"))
     objs = ["ball", "volume"] if objective is None else ["ball", objective]
     if objective is None and direction is not None:
         objs.append("direction")
@@ -302,7 +305,7 @@ def analyse(
 def members(cert: dict[str, Any], e: npt.ArrayLike) -> npt.NDArray[np.bool_]:
     """Floating-point membership of points ``(N, 4)`` in a certificate's set (for sampling and plots)."""
     e = np.atleast_2d(np.asarray(e, dtype=float))
-    return values(cert, e) <= 1.0
+    return np.asarray(values(cert, e) <= 1.0, dtype=bool)
 
 
 def values(cert: dict[str, Any], e: npt.ArrayLike) -> Array:
@@ -314,28 +317,26 @@ def values(cert: dict[str, Any], e: npt.ArrayLike) -> Array:
         return np.asarray(np.einsum("ni,ij,nj->n", e, pm, e) / level)
     b = float(certificates._frac(cert["constraint"]["b"], "b"))
     y = e / b
-    terms = np.array(cert["V"]["terms"], dtype=float)
+    terms = np.array(cert["V"]["terms"], dtype=int)
     coeffs = np.array([float(certificates._frac(x, "V")) for x in cert["V"]["coeffs"]])
-    mon = np.prod(y[:, None, :] ** terms[None, :, :], axis=2)
-    return np.asarray(mon @ coeffs)
+    pows = np.stack([y**k for k in range(int(terms.max()) + 1)])  # (degree + 1, N, 4)
+    mon = np.ones((terms.shape[0], y.shape[0]))
+    for i in range(y.shape[1]):
+        mon *= pows[terms[:, i], :, i]
+    return np.asarray(coeffs @ mon)
 
-
-__all__ += ["members", "values"]
 
 
 def volume_ratios(rep: RegionReport, n: int = 20000, seed: int = 5) -> None:
     """Monte Carlo volume of each certified set relative to ``O_inf`` inside a box (``O_inf`` is unbounded).
 
-    The box half-widths are the per-axis extents of the largest certified quadratic ellipsoid
-    (``sqrt(level (P^-1)_ii)``), but at least ``1.5 r*``: a box that contains the quadratic sets, so their
-    ratios are of whole sets; SOS sets and ``O_inf`` are clipped to the box.
+    The box is fixed by the vehicle and ``u_min`` alone (not by which objectives were run): half-widths
+    are the per-axis extents ``sqrt((X)_ii)`` of the largest-volume invariant ellipsoid ``{e^T X^-1 e <= 1}``
+    of the ``volume`` SDP (without decay), but at least ``1.5 r*``. Every quadratic certificate without a
+    decay constraint lies in that box in practice; SOS sets and ``O_inf`` (unbounded) are clipped to it.
     """
-    widths = np.full(4, 1.5 * rep.limit.radius)
-    for r in rep.results:
-        if r.verified and r.cert["kind"] == "quadratic":
-            pm = np.array([[float(certificates._frac(x, "P")) for x in row] for row in r.cert["P"]])
-            level = float(certificates._frac(r.cert["level"], "level"))
-            widths = np.maximum(widths, np.sqrt(level * np.diag(np.linalg.inv(pm))))
+    pv, _ = sdp_quadratic(rep.params, "volume", rep.u_min)
+    widths = np.maximum(np.full(4, 1.5 * rep.limit.radius), np.sqrt(np.diag(np.linalg.inv(pv))))
     rng = np.random.default_rng(seed)
     pts = rng.uniform(-1.0, 1.0, size=(n, 4)) * widths
     inside, _ = altitude.admissible(rep.params, pts, rep.u_min)

@@ -154,7 +154,7 @@ def solve_sos_ball(a: Array, c: Array, degree: int = 6, eps: float = 1e-7, solve
     if gamma.value is None or v.value is None or any(q.value is None for q in qs):
         raise InputError(f"the degree-{degree} SOS programme has no solution (solver {used}: {status})")
     grams = tuple(0.5 * (np.asarray(q.value) + np.asarray(q.value).T) for q in qs)
-    return SosSolution(degree, half, full, np.asarray(v.value), grams, float(gamma.value), eps, used, status)  # type: ignore[arg-type]
+    return SosSolution(degree, half, full, np.asarray(v.value), grams, float(gamma.value), eps, used, status)
 
 
 def _solve(prob: cp.Problem, solver: str | None) -> tuple[str, str]:
