@@ -47,6 +47,7 @@ __all__ = [
     "paper_claim_radii",
     "paper_region_verdict",
     "peak_output_gain",
+    "replay_in_nonlinear_loop",
     "tail_bound",
     "thrust_constraint",
     "worst_initial_error",
@@ -460,7 +461,12 @@ def _max_over_ball_and_floor(w: Array, rho: float, floor: float) -> Array:
 
 
 def paper_region_verdict(
-    p: Params, radius: float, u_min: float = 0.0, shrink: float = 0.99, floor_margin: float = 0.01
+    p: Params,
+    radius: float,
+    u_min: float = 0.0,
+    shrink: float = 0.99,
+    floor_margin: float = 0.01,
+    replay: bool = False,
 ) -> dict[str, object]:
     """Does the ball ``||e|| < radius`` lie inside ``O_inf``? With an optimised counterexample when it does not.
 
@@ -474,7 +480,8 @@ def paper_region_verdict(
     -------
     dict with ``inside`` (bool; decided on the certified bracket: True only if ``radius <= radius_lower``),
     ``radius``, ``exact_limit_radius``, ``exact_limit_bracket``, ``ratio`` (= radius / exact limit), and,
-    when not inside, ``counterexample`` ``{"e0", "norm", "t_violation", "peak_output", "b", "u0", "du0"}``.
+    when not inside, ``counterexample`` ``{"e0", "norm", "t_violation", "peak_output", "b", "u0", "du0"}``
+    (plus ``nonlinear_replay`` from :func:`replay_in_nonlinear_loop` when ``replay``).
     """
     r = float(radius)
     if not math.isfinite(r) or r <= 0:
@@ -509,7 +516,7 @@ def paper_region_verdict(
     )
     t_star = float(res.x) if -res.fun >= vals[i] else float(ts[i])
     peak_val, e0 = peak_for(t_star)
-    out["counterexample"] = {
+    ce: dict[str, object] = {
         "e0": [float(x) for x in e0],
         "norm": float(np.linalg.norm(e0)),
         "t_peak": t_star,
@@ -519,7 +526,54 @@ def paper_region_verdict(
         "u0": p.m * (p.g + float(e0[2])),
         "du0": p.m * float(e0[3]),
     }
+    if replay:
+        ce["nonlinear_replay"] = replay_in_nonlinear_loop(p, e0, u_min)
+    out["counterexample"] = ce
     return out
+
+
+def replay_in_nonlinear_loop(
+    p: Params,
+    e0: npt.ArrayLike,
+    u_min: float = 0.0,
+    t_final: float = 10.0,
+    dt: float = 1e-3,
+    x_d: float = -1.0,
+    z_d: float = 1.5,
+) -> dict[str, object]:
+    """Fly the altitude error ``e0`` (x channel at rest) in the nonlinear closed loop; when does u reach u_min?
+
+    The start is ``T^-1`` of the set-point (default the paper's Section 4 one) plus the embedded error. The
+    first time ``u <= u_min`` is the simulator's singularity event if it fired, otherwise the first sign change
+    of ``u - u_min`` on the output grid (linear interpolation; with ``theta = 0`` the feedback's ``1/u``
+    multiplies zero, so the integration can pass through ``u = 0`` without the ``|u|`` event noticing).
+    """
+    from pvtol_sym.numeric import hover_reference
+    from pvtol_sym.simulate import simulate
+
+    s0 = hover_initial_state(p, e0, x_d=x_d, z_d=z_d)
+    sim = simulate(p, s0, hover_reference(x_d, z_d), t_final, dt=dt)
+    u = sim.states[:, 6] - u_min
+    hit = np.nonzero(u <= 0)[0]
+    t_hit: float | None
+    if hit.size:
+        i = int(hit[0])
+        if i == 0:
+            t_hit = float(sim.t[0])
+        else:
+            t_hit = float(sim.t[i - 1] + (sim.t[i] - sim.t[i - 1]) * u[i - 1] / (u[i - 1] - u[i]))
+    elif sim.singular:
+        t_hit = sim.t_singular
+    else:
+        t_hit = None
+    return {
+        "t_thrust_floor": t_hit,
+        "min_thrust": float(np.min(sim.states[:, 6])),
+        "singular_event": bool(sim.singular),
+        "set_point": [x_d, z_d],
+        "initial_state": [float(x) for x in s0],
+        "dt": dt,
+    }
 
 
 # --- physical meaning ----------------------------------------------------------------------------------

@@ -65,10 +65,9 @@ def parse_fraction(text: object, what: str) -> Fraction:
     """Parse a certificate's ``"p/q"`` string strictly; raises ``ValueError`` naming ``what``."""
     if not isinstance(text, str) or not _FRACTION_RE.match(text):
         raise ValueError(f"{what}: expected a rational string like \"-3/7\", got {text!r}")
-    q = Fraction(text)
     if "/" in text and int(text.split("/")[1]) == 0:
-        raise ValueError(f"{what}: zero denominator")  # pragma: no cover - Fraction raises first
-    return q
+        raise ValueError(f"{what}: zero denominator in {text!r}")
+    return Fraction(text)
 
 
 def mat_transpose(a: Sequence[Sequence[Fraction]]) -> Matrix:

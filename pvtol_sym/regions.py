@@ -295,7 +295,7 @@ def analyse(
         volume_ratios(rep, volume_samples, seed)
     if verdicts:
         for key, radius in altitude.paper_claim_radii(p).items():
-            rep.verdicts[key] = altitude.paper_region_verdict(p, radius, u_min)
+            rep.verdicts[key] = altitude.paper_region_verdict(p, radius, u_min, replay=True)
     return rep
 
 
