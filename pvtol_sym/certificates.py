@@ -180,7 +180,7 @@ def quadratic_ball_radius(cert: dict[str, Any]) -> float:
     return math.sqrt(float(exact.parse_fraction(cert["ball_radius_squared"], "ball_radius_squared")))
 
 
-def build_sos(p: Params, sol: Any, u_min: float) -> dict[str, Any]:
+def build_sos(p: Params, sol: Any, u_min: float, method: str | None = None) -> dict[str, Any]:
     """Round an :class:`pvtol_sym.sos.SosSolution` and project its Grams exactly (Peyrl-Parrilo).
 
     ``V`` and ``gamma`` are rounded to :data:`DIGITS` digits; each Gram is rounded, then shifted on each
@@ -190,7 +190,7 @@ def build_sos(p: Params, sol: Any, u_min: float) -> dict[str, Any]:
     """
     from pvtol_sym.altitude import closed_loop_exact
 
-    cert = _header(p, u_min, "sos", f"sos-degree-{sol.degree}", 0.0)
+    cert = _header(p, u_min, "sos", method or f"sos-degree-{sol.degree}", 0.0)
     a = closed_loop_exact(p)
     c = [exact.parse_fraction(s, "c") for s in cert["constraint"]["c"]]
     v: exact.Poly = {t: exact.round_fraction(float(x), DIGITS) for t, x in zip(sol.terms, sol.v, strict=True)}

@@ -36,6 +36,7 @@ _STYLE = {
     "volume": ("tab:cyan", "--"),
     "sos-4": ("tab:olive", "-."),
     "sos-6": ("tab:green", "-"),
+    "sos-6-vol": ("tab:orange", "--"),
 }
 
 

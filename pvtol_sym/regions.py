@@ -41,6 +41,7 @@ __all__ = [
     "members",
     "sdp_quadratic",
     "values",
+    "volume_box",
     "volume_ratios",
     "write_stage",
 ]
@@ -157,6 +158,7 @@ class RegionReport:
     volume_box: list[float] = field(default_factory=list)
     volume_samples: int = 0
     volume_limit_fraction: float = math.nan
+    union_volume_ratio: float | None = None
     errors: list[str] = field(default_factory=list)
 
     def by_name(self, name: str) -> Certified:
@@ -211,6 +213,7 @@ class RegionReport:
                 "half_widths": self.volume_box,
                 "samples": self.volume_samples,
                 "o_inf_fraction_of_box": self.volume_limit_fraction,
+                "union_of_certified_sets_ratio": self.union_volume_ratio,
             },
             "u_min": self.u_min,
             "errors": self.errors,
@@ -227,6 +230,8 @@ class RegionReport:
             vol = f", volume ratio {r.volume_ratio:.3f}" if r.volume_ratio is not None else ""
             ratio = r.ball_radius / self.limit.radius
             lines.append(f"{r.name:<14} ball radius {r.ball_radius:.6f} = {ratio:.6f} r*{vol}: {status}")
+        if self.union_volume_ratio is not None:
+            lines.append(f"union of the certified sets: volume ratio {self.union_volume_ratio:.3f} (in the box)")
         for name, v in self.verdicts.items():
             word = "holds" if v["inside"] else "FAILS"
             extra = ""
@@ -254,6 +259,7 @@ def analyse(
     direction: Sequence[float] | None = None,
     decay: float = 0.0,
     sos_degrees: Sequence[int] = (4, 6),
+    sos_volume_degrees: Sequence[int] = (4, 6),
     volume_samples: int = 20000,
     seed: int = 5,
     verdicts: bool = True,
@@ -282,15 +288,23 @@ def analyse(
 
     a = altitude.closed_loop(p)
     c, _ = altitude.thrust_constraint(p, u_min)
-    for deg in sos_degrees:
+    box = volume_box(p, u_min, rep.limit.radius) if sos_volume_degrees or volume_samples > 0 else None
+    jobs = [(f"sos-{d}", f"sos-degree-{d}", d, False) for d in sos_degrees]
+    jobs += [(f"sos-{d}-vol", f"sos-volume-degree-{d}", d, True) for d in sos_volume_degrees]
+    for name, method, deg, vol in jobs:
         try:
-            sol = sos.solve_sos_ball(a, c, deg)
+            if vol:
+                assert box is not None
+                _, b = altitude.thrust_constraint(p, u_min)
+                sol = sos.solve_sos_volume(a, c, box / b, deg)
+            else:
+                sol = sos.solve_sos_ball(a, c, deg)
         except InputError as exc:
-            rep.errors.append(f"SOS degree {deg}: {exc}")
+            rep.errors.append(f"{name}: {exc}")
             continue
-        cert = certificates.build_sos(p, sol, u_min)
+        cert = certificates.build_sos(p, sol, u_min, method)
         check = certificates.verify(cert)
-        rep.results.append(Certified(f"sos-{deg}", cert, check, certificates.certified_radius(cert), solver=sol.solver))
+        rep.results.append(Certified(name, cert, check, certificates.certified_radius(cert), solver=sol.solver))
     if volume_samples > 0:
         volume_ratios(rep, volume_samples, seed)
     if verdicts:
@@ -327,16 +341,25 @@ def values(cert: dict[str, Any], e: npt.ArrayLike) -> Array:
 
 
 
-def volume_ratios(rep: RegionReport, n: int = 20000, seed: int = 5) -> None:
-    """Monte Carlo volume of each certified set relative to ``O_inf`` inside a box (``O_inf`` is unbounded).
+def volume_box(p: Params, u_min: float, limit_radius: float) -> Array:
+    """Half-widths of the box in which volumes are compared (``O_inf`` itself is unbounded).
 
-    The box is fixed by the vehicle and ``u_min`` alone (not by which objectives were run): half-widths
-    are the per-axis extents ``sqrt((X)_ii)`` of the largest-volume invariant ellipsoid ``{e^T X^-1 e <= 1}``
-    of the ``volume`` SDP (without decay), but at least ``1.5 r*``. Every quadratic certificate without a
-    decay constraint lies in that box in practice; SOS sets and ``O_inf`` (unbounded) are clipped to it.
+    Fixed by the vehicle and ``u_min`` alone (not by which objectives were run): the per-axis extents
+    ``sqrt(X_ii)`` of the largest-volume invariant ellipsoid ``{e^T X^-1 e <= 1}`` of the ``volume`` SDP
+    (without decay), but at least ``1.5 r*``. The quadratic certificates without a decay constraint lie in
+    this box; SOS sets and ``O_inf`` are clipped to it.
     """
-    pv, _ = sdp_quadratic(rep.params, "volume", rep.u_min)
-    widths = np.maximum(np.full(4, 1.5 * rep.limit.radius), np.sqrt(np.diag(np.linalg.inv(pv))))
+    pv, _ = sdp_quadratic(p, "volume", u_min)
+    return np.maximum(np.full(4, 1.5 * limit_radius), np.sqrt(np.diag(np.linalg.inv(pv))))
+
+
+def volume_ratios(rep: RegionReport, n: int = 20000, seed: int = 5) -> None:
+    """Monte Carlo volume of each certified set relative to ``O_inf`` inside :func:`volume_box`.
+
+    Uniform samples in the box; ``O_inf`` membership by :func:`pvtol_sym.altitude.admissible`; the ratio is
+    (samples in the set and in ``O_inf``) / (samples in ``O_inf``) with its binomial standard error.
+    """
+    widths = volume_box(rep.params, rep.u_min, rep.limit.radius)
     rng = np.random.default_rng(seed)
     pts = rng.uniform(-1.0, 1.0, size=(n, 4)) * widths
     inside, _ = altitude.admissible(rep.params, pts, rep.u_min)
@@ -344,13 +367,19 @@ def volume_ratios(rep: RegionReport, n: int = 20000, seed: int = 5) -> None:
     rep.volume_box = [float(w) for w in widths]
     rep.volume_samples = n
     rep.volume_limit_fraction = n_lim / n
+    union = np.zeros(n, dtype=bool)
     for r in rep.results:
         if not r.verified or n_lim == 0:
             continue
-        k = int(np.count_nonzero(members(r.cert, pts) & inside))
+        mem = members(r.cert, pts)
+        union |= mem
+        k = int(np.count_nonzero(mem & inside))
         ratio = k / n_lim
         r.volume_ratio = ratio
         r.volume_ratio_se = math.sqrt(max(ratio * (1 - ratio), 1.0 / n_lim) / n_lim)
+    # A union of invariant sets, each inside the half-space, is again a certified safe set.
+    if n_lim:
+        rep.union_volume_ratio = int(np.count_nonzero(union & inside)) / n_lim
 
 
 # --- the pvtol-sym all stage ---------------------------------------------------------------------------

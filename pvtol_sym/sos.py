@@ -27,7 +27,7 @@ import scipy.sparse as sps
 
 from pvtol_sym.errors import InputError
 
-__all__ = ["SosSolution", "monomials", "solve_sos_ball"]
+__all__ = ["SosSolution", "monomials", "solve_sos_ball", "solve_sos_volume"]
 
 Array = npt.NDArray[np.float64]
 Exponent = tuple[int, ...]
@@ -155,6 +155,59 @@ def solve_sos_ball(a: Array, c: Array, degree: int = 6, eps: float = 1e-7, solve
         raise InputError(f"the degree-{degree} SOS programme has no solution (solver {used}: {status})")
     grams = tuple(0.5 * (np.asarray(q.value) + np.asarray(q.value).T) for q in qs)
     return SosSolution(degree, half, full, np.asarray(v.value), grams, float(gamma.value), eps, used, status)
+
+
+def _moments(full: list[Exponent], half_widths: Array) -> Array:
+    """``mean over the box |y_i| <= w_i of y^alpha`` for each monomial (zero for any odd exponent)."""
+    out = np.ones(len(full))
+    for k, alpha in enumerate(full):
+        for ai, wi in zip(alpha, half_widths, strict=True):
+            out[k] *= 0.0 if ai % 2 else wi**ai / (ai + 1)
+    return out
+
+
+def solve_sos_volume(
+    a: Array, c: Array, half_widths: Array, degree: int = 4, eps: float = 1e-7, solver: str | None = None
+) -> SosSolution:
+    """A larger-volume invariant set: minimise the mean of ``V`` over a box (a standard volume heuristic).
+
+    Lowering the average of ``V`` over the box ``|y_i| <= half_widths[i]`` (normalised coordinates) enlarges
+    ``{V <= 1}`` there; conditions 1 and 2 of the module docstring are kept. A second, small SDP then finds
+    the smallest ``gamma`` (largest certified ball) for that ``V``.
+    """
+    if degree not in (2, 4, 6, 8):
+        raise InputError(f"SOS degree must be 2, 4, 6 or 8, got {degree!r}")
+    d = degree // 2
+    nv = a.shape[0]
+    half = monomials(nv, d)
+    full = monomials(nv, degree)
+    m = _gram_map(half, full)
+    lie = _lie_map(np.asarray(a, dtype=float), full)
+    cpow = _power_coeffs(np.asarray(c, dtype=float), degree, full)
+    mom = _moments(full, np.asarray(half_widths, dtype=float))
+    mom = mom / np.max(np.abs(mom))  # scaling only: keeps the objective O(1) for the interior-point solver
+    n = len(half)
+    eye = np.eye(n)
+    v = cp.Variable(len(full))
+    q1, q2 = (cp.Variable((n, n), symmetric=True) for _ in range(2))
+    cons = [
+        m @ cp.vec(q1, order="F") == v - cpow,
+        m @ cp.vec(q2, order="F") == -(lie @ v),
+        q1 >> eps * eye,
+        q2 >> eps * eye,
+    ]
+    used, status = _solve(cp.Problem(cp.Minimize(mom @ v), cons), solver)
+    if v.value is None or q1.value is None or q2.value is None:
+        raise InputError(f"the degree-{degree} SOS volume programme has no solution ({used}: {status})")
+    vv = np.asarray(v.value)
+    gamma = cp.Variable()
+    q3 = cp.Variable((n, n), symmetric=True)
+    npow = _norm_power_coeffs(nv, d, full)
+    _solve(cp.Problem(cp.Minimize(gamma), [m @ cp.vec(q3, order="F") == gamma * npow - vv, q3 >> eps * eye]), solver)
+    if gamma.value is None or q3.value is None:
+        raise InputError(f"no ball fits the degree-{degree} SOS volume set")
+    grams = tuple(0.5 * (np.asarray(q.value) + np.asarray(q.value).T) for q in (q1, q2, q3))
+    return SosSolution(degree, half, full, vv, grams, float(gamma.value), eps, used, status)
 
 
 def _solve(prob: cp.Problem, solver: str | None) -> tuple[str, str]:

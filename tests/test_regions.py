@@ -124,7 +124,7 @@ def test_o_inf_is_unbounded_along_a_real_mode() -> None:
 
 def test_all_certificates_verified_and_ordered(report: regions.RegionReport) -> None:
     names = [r.name for r in report.results]
-    assert names == ["paper", "ball", "volume", "sos-4", "sos-6"]
+    assert names == ["paper", "ball", "volume", "sos-4", "sos-6", "sos-4-vol", "sos-6-vol"]
     assert all(r.verified for r in report.results), [r.check.failed for r in report.results]
     radius = {r.name: r.ball_radius / report.limit.radius for r in report.results}
     # Every certified ball lies inside the exact limit: a certificate above 1 would be a bug.
@@ -184,8 +184,12 @@ def test_volume_ratios_are_estimated(report: regions.RegionReport) -> None:
     for r in report.results:
         assert r.volume_ratio is not None and r.volume_ratio_se is not None
         assert 0.0 <= r.volume_ratio < 1.0
-    # The volume objective covers more of O_inf (in the box) than the ball objective.
-    assert report.by_name("volume").volume_ratio > report.by_name("ball").volume_ratio  # type: ignore[operator]
+    ratio = {r.name: r.volume_ratio for r in report.results}
+    # The volume objectives cover more of O_inf (in the box) than the ball objectives; SOS beats quadratic.
+    assert ratio["volume"] > ratio["ball"]  # type: ignore[operator]
+    assert ratio["sos-6-vol"] > ratio["volume"]  # type: ignore[operator]
+    assert report.union_volume_ratio is not None
+    assert report.union_volume_ratio >= max(ratio.values())  # type: ignore[type-var]
 
 
 def test_direction_and_decay_objectives() -> None:
@@ -303,7 +307,7 @@ def test_stage_is_deterministic_and_rechecks(tmp_path: Path) -> None:
     for k in range(2):
         out = tmp_path / f"gen{k}"
         line = regions.write_stage(P0, out)
-        assert "5/5 certificates verified" in line
+        assert "7/7 certificates verified" in line
         files = sorted(p for p in out.rglob("*") if p.is_file())
         digests.append({p.relative_to(out).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest() for p in files})
     assert digests[0] == digests[1]
