@@ -40,6 +40,7 @@ __all__ = [
     "closed_loop",
     "closed_loop_exact",
     "derive_thrust_constraint",
+    "directional_limit",
     "embed_error",
     "exact_limit",
     "first_violation_time",
@@ -433,6 +434,31 @@ def first_violation_time(p: Params, e0: npt.ArrayLike, u_min: float = 0.0, t_max
         return float(c @ sla.expm(a * t) @ e0 - b)
 
     return float(brentq(g, ts[i - 1], ts[i], xtol=1e-13))
+
+
+def directional_limit(p: Params, d: npt.ArrayLike, u_min: float = 0.0, dt: float = 1e-3) -> float:
+    """``sup {s >= 0 : s d in O_inf}``: ``b / max_t c^T exp(A t) d`` (``inf`` if that maximum is <= 0).
+
+    The maximum is taken on a grid of spacing ``dt`` up to the tail-bound horizon and refined by a bounded
+    scalar search around the best grid point (not bracketed like :func:`peak_output_gain`).
+    """
+    d = np.asarray(d, dtype=float)
+    c, b = thrust_constraint(p, u_min)
+    a = closed_loop(p)
+    tb = tail_bound(a, c)
+    nd = float(np.linalg.norm(d))
+    horizon = max(math.log(max(tb.k * nd / max(b * 1e-6, 1e-300), 1.0)) / tb.alpha, 1.0)
+    ts = np.arange(0.0, horizon + dt, dt)
+    y = _output_rows(a, c, ts) @ d
+    i = int(np.argmax(y))
+    res = minimize_scalar(
+        lambda t: -float(c @ sla.expm(a * t) @ d),
+        bounds=(ts[max(i - 1, 0)], ts[min(i + 1, ts.size - 1)]),
+        method="bounded",
+        options={"xatol": 1e-12},
+    )
+    peak = max(float(y[i]), -float(res.fun))
+    return math.inf if peak <= 0 else b / peak
 
 
 # --- the paper's regions -------------------------------------------------------------------------------

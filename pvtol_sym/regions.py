@@ -39,6 +39,7 @@ __all__ = [
     "analyse",
     "lyapunov_p",
     "members",
+    "physical_table",
     "sdp_quadratic",
     "values",
     "volume_box",
@@ -215,6 +216,7 @@ class RegionReport:
                 "o_inf_fraction_of_box": self.volume_limit_fraction,
                 "union_of_certified_sets_ratio": self.union_volume_ratio,
             },
+            "physical": physical_table(self),
             "u_min": self.u_min,
             "errors": self.errors,
         }
@@ -240,6 +242,12 @@ class RegionReport:
                 assert isinstance(ce, dict)
                 extra = f"; counterexample |e0| = {ce['norm']:.4f} reaches u = u_min at t = {ce['t_violation']:.4f} s"
             lines.append(f"paper {name}: ball radius {v['radius']:.4g} = {v['ratio']:.4f} r*: {word}{extra}")
+        lines.append("physical meaning (hover set-point, theta(0) = 0, other errors zero): exact limit | certified")
+        for row in physical_table(self):
+            lim, cer = row["exact_limit"], row["certified"]
+            lim_s = "unbounded" if lim is None else f"{lim:.4g}"
+            cer_s = "unbounded" if cer is None else f"{cer:.4g}"
+            lines.append(f"  {row['quantity']:<48} {lim_s:>10} | {cer_s:>10} {row['unit']}")
         lines.extend(f"error: {e}" for e in self.errors)
         return lines
 
@@ -311,6 +319,62 @@ def analyse(
         for key, radius in altitude.paper_claim_radii(p).items():
             rep.verdicts[key] = altitude.paper_region_verdict(p, radius, u_min, replay=True)
     return rep
+
+
+# --- physical meaning ----------------------------------------------------------------------------------
+
+#: (quantity, error direction, unit, conversion from the error coordinate s to the physical value) at a hover
+#: set-point with theta(0) = 0 and the x channel at rest; the other errors are zero (u(0) = m g, u'(0) = 0).
+_PHYSICAL: tuple[tuple[str, int, float, str], ...] = (
+    ("altitude error z(0) - z_d, start above the target", 0, 1.0, "m"),
+    ("altitude error z(0) - z_d, start below the target", 0, -1.0, "m"),
+    ("climb rate z'(0), upwards", 1, 1.0, "m/s"),
+    ("climb rate z'(0), downwards", 1, -1.0, "m/s"),
+    ("initial thrust u(0), above m g", 2, 1.0, "N"),
+    ("initial thrust u(0), below m g", 2, -1.0, "N"),
+    ("initial thrust rate u'(0), increasing", 3, 1.0, "N/s"),
+    ("initial thrust rate u'(0), decreasing", 3, -1.0, "N/s"),
+)
+
+
+def _extent(cert: dict[str, Any], d: Array) -> float:
+    """``sup {s : s d in S}`` for a certified set S (star-shaped about 0: ellipsoid or sublevel set of a form)."""
+    val = float(values(cert, d[None, :])[0])
+    if val <= 0:
+        return math.inf
+    return val ** (-1.0 / (2 if cert["kind"] == "quadratic" else int(cert["degree"])))
+
+
+def physical_table(rep: RegionReport) -> list[dict[str, object]]:
+    """Safe ranges of single initial conditions (the others at hover values): exact limit vs certified.
+
+    ``certified`` is the extent of the union of the verified sets (a union of certified invariant sets is
+    itself certified). Errors convert to physical values through ``T^-1``: ``u(0) = m (g + e_3)``,
+    ``u'(0) = m e_4`` (``theta = 0``), so thrusts are reported as the absolute ``u(0)``, ``u'(0)`` limits.
+    """
+    p = rep.params
+    rows = []
+    for label, axis, sign, unit in _PHYSICAL:
+        d = np.zeros(4)
+        d[axis] = sign
+        lim = altitude.directional_limit(p, d, rep.u_min)
+        cert = max((_extent(r.cert, d) for r in rep.results if r.verified), default=0.0)
+
+        def phys(s: float, axis: int = axis, sign: float = sign) -> float:
+            if axis == 2:
+                return p.m * (p.g + sign * s)
+            return (p.m if axis == 3 else 1.0) * sign * s
+
+        rows.append(
+            {
+                "quantity": label,
+                "unit": unit,
+                "exact_limit": phys(lim) if math.isfinite(lim) else None,
+                "certified": phys(cert) if math.isfinite(cert) else None,
+                "certified_fraction": (cert / lim) if math.isfinite(lim) else None,
+            }
+        )
+    return rows
 
 
 # --- membership tests and volume ratios ----------------------------------------------------------------

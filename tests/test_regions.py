@@ -315,3 +315,20 @@ def test_stage_is_deterministic_and_rechecks(tmp_path: Path) -> None:
     for path in sorted((tmp_path / "gen0" / "certificates").glob("*.json")):
         if path.name != "summary.json":
             assert main(["check-certificate", str(path)]) == 0
+
+
+def test_physical_table(report: regions.RegionReport) -> None:
+    rows = {r["quantity"]: r for r in regions.physical_table(report)}
+    assert len(rows) == 8
+    for r in rows.values():
+        assert r["exact_limit"] is not None and r["certified"] is not None
+        assert 0 < r["certified_fraction"] <= 1.0  # type: ignore[operator]
+    # Starting at rest on the set-point, any u(0) > 0 is safe (e_3 = -g is exactly u = 0) ...
+    assert rows["initial thrust u(0), below m g"]["exact_limit"] == pytest.approx(0.0, abs=1e-9)
+    # ... and the climb-rate limit is where braking needs z'' < -g: check it against an independent expm run.
+    up = rows["climb rate z'(0), upwards"]["exact_limit"]
+    assert isinstance(up, float)
+    a = altitude.closed_loop(P0)
+    ts = np.linspace(0.0, 20.0, 20001)
+    z2 = [(sla.expm(a * t) @ np.array([0.0, up, 0.0, 0.0]))[2] for t in ts[::20]]
+    assert min(z2) == pytest.approx(-P0.g, abs=1e-3)
