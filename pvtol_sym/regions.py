@@ -353,7 +353,7 @@ def physical_table(rep: RegionReport) -> list[dict[str, object]]:
     ``u'(0) = m e_4`` (``theta = 0``), so thrusts are reported as the absolute ``u(0)``, ``u'(0)`` limits.
     """
     p = rep.params
-    rows = []
+    rows: list[dict[str, object]] = []
     for label, axis, sign, unit in _PHYSICAL:
         d = np.zeros(4)
         d[axis] = sign
