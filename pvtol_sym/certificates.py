@@ -15,7 +15,8 @@ that the ball of a stated radius lies inside ``S``. Two kinds:
     ``-grad V . A y`` and ``gamma |y|^(2d) - V``, and be positive definite; and ``gamma r^(2d) <= 1`` for the
     normalised ball radius ``r`` (the radius in ``e`` is ``b r``).
 
-Every number is a ``"p/q"`` string. Floats recorded beside the parameters (the gains, m, g, u_min) must equal
+Every number is a ``"p/q"`` string. A ``checked`` field (the writer's own check results) and ``summary``
+(floats) are for the reader only: :func:`verify` ignores them. Floats recorded beside the parameters (the gains, m, g, u_min) must equal
 their exact rationals (``Fraction(float)``), the constraint and ``A_cl`` are re-derived from the parameters,
 and anything inconsistent or malformed is rejected as *unreadable* (:class:`CertificateFormatError`, exit 2);
 a well-formed file whose mathematics fails is *not verified* (exit 1, naming the failed check). Nothing from
@@ -208,6 +209,7 @@ def build_sos(p: Params, sol: Any, u_min: float, method: str | None = None) -> d
     cert["gamma"] = _fs(gamma)
     cert["grams"] = {name: [[_fs(x) for x in row] for row in g] for name, g in zip(_GRAM_NAMES, grams, strict=True)}
     cert["ball_radius_normalised"] = _fs(r)
+    cert["sdp_margin"] = f"{sol.eps:g}"  # information only: the Gram margin the SDP was asked for
     b = exact.parse_fraction(cert["constraint"]["b"], "b")
     cert["summary"] = {"ball_radius": float(b * r)}
     return cert

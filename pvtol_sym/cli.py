@@ -91,8 +91,15 @@ def _cmd_region(args: argparse.Namespace) -> int:
         direction = parse_gains(args.direction, "direction")
         if len(direction) != 4:
             raise InputError(f"direction needs 4 numbers (a,b,c,d), got {len(direction)}")
+    q = None
+    if args.lyapunov_q is not None:
+        qd = parse_gains(args.lyapunov_q, "lyapunov-q")
+        if len(qd) != 4 or min(qd) <= 0:
+            raise InputError(f"lyapunov-q needs 4 positive numbers (the diagonal of Q), got {args.lyapunov_q!r}")
+        q = [[qd[i] if i == j else 0.0 for j in range(4)] for i in range(4)]
     rep = analyse(
         p,
+        lyapunov_q=q,
         u_min=_float_arg(args.u_min, "u-min"),
         objective=args.objective,
         direction=direction,
@@ -146,6 +153,8 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     r.add_argument("--direction", default=None, metavar="a,b,c,d", help="error direction for --objective direction")
     r.add_argument("--decay", default="0", help="required decay rate of the quadratic certificates [1/s]")
     r.add_argument("--samples", type=int, default=20000, help="Monte Carlo samples for the volume ratios")
+    r.add_argument("--lyapunov-q", default=None, metavar="a,b,c,d",
+                   help="diagonal of Q in eq (39) for the paper's construction (default 1,1,1,1)")
     _add_params(r)
     commands["region"] = _cmd_region
 

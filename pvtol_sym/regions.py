@@ -34,6 +34,7 @@ from pvtol_sym.params import Params
 
 __all__ = [
     "OBJECTIVES",
+    "SOS_MARGINS",
     "Certified",
     "RegionReport",
     "analyse",
@@ -49,6 +50,8 @@ __all__ = [
 
 Array = npt.NDArray[np.float64]
 OBJECTIVES = ("ball", "volume", "direction")
+#: Gram-matrix margins tried in turn for the SOS programmes until the exact check passes.
+SOS_MARGINS = (1e-7, 1e-6, 1e-5, 1e-4)
 #: Invariance margin of the SDPs (relative, normalised coordinates): room for the exact check after rounding.
 ETA = 1e-6
 
@@ -253,7 +256,7 @@ class RegionReport:
 
 
 def _quadratic(p: Params, name: str, pm: Array, u_min: float, decay: float, solver: str) -> Certified:
-    method = "lyapunov-eq39-Q=I" if name == "paper" else f"sdp-{name}"
+    method = "lyapunov-eq39" if name == "paper" else f"sdp-{name}"
     cert = certificates.build_quadratic(p, pm, u_min, method=method, decay=decay)
     check = certificates.verify(cert)
     radius = certificates.quadratic_ball_radius(cert)
@@ -271,12 +274,14 @@ def analyse(
     volume_samples: int = 20000,
     seed: int = 5,
     verdicts: bool = True,
+    lyapunov_q: npt.ArrayLike | None = None,
 ) -> RegionReport:
     """Compute the exact limit, the certificates (each exactly checked), volume ratios and paper verdicts.
 
     ``objective=None`` runs the paper's construction and the ``ball`` and ``volume`` SDPs (plus
     ``direction`` if a direction is given); otherwise the paper's construction, the ``ball`` SDP (needed for
-    the ``quadratic`` entry) and the requested objective.
+    the ``quadratic`` entry) and the requested objective. ``lyapunov_q`` is the ``Q`` of eq (39) for the
+    paper's construction (default the identity).
     """
     try:
         u_min = altitude._check_u_min(p, u_min)
@@ -284,7 +289,9 @@ def analyse(
         raise InputError(str(exc)) from None
     _check_decay(p, decay)
     rep = RegionReport(p, u_min, altitude.exact_limit(p, u_min))
-    rep.results.append(_quadratic(p, "paper", lyapunov_p(p), u_min, 0.0, "lyapunov"))
+    if volume_samples < 0:
+        raise InputError(f"samples must be >= 0, got {volume_samples}")
+    rep.results.append(_quadratic(p, "paper", lyapunov_p(p, lyapunov_q), u_min, 0.0, "lyapunov"))
     objs = ["ball", "volume"] if objective is None else ["ball", objective]
     if objective is None and direction is not None:
         objs.append("direction")
@@ -299,20 +306,28 @@ def analyse(
     box = volume_box(p, u_min, rep.limit.radius) if sos_volume_degrees or volume_samples > 0 else None
     jobs = [(f"sos-{d}", f"sos-degree-{d}", d, False) for d in sos_degrees]
     jobs += [(f"sos-{d}-vol", f"sos-volume-degree-{d}", d, True) for d in sos_volume_degrees]
+    _, b = altitude.thrust_constraint(p, u_min)
     for name, method, deg, vol in jobs:
-        try:
-            if vol:
-                assert box is not None
-                _, b = altitude.thrust_constraint(p, u_min)
-                sol = sos.solve_sos_volume(a, c, box / b, deg)
-            else:
-                sol = sos.solve_sos_ball(a, c, deg)
-        except InputError as exc:
-            rep.errors.append(f"{name}: {exc}")
-            continue
-        cert = certificates.build_sos(p, sol, u_min, method)
-        check = certificates.verify(cert)
-        rep.results.append(Certified(name, cert, check, certificates.certified_radius(cert), solver=sol.solver))
+        found = None
+        # The Gram margins must survive the solver's tolerance and the rounding: if the exact check fails,
+        # re-solve with a larger margin (a slightly smaller set) rather than give up.
+        for eps in SOS_MARGINS:
+            try:
+                if vol:
+                    assert box is not None
+                    sol = sos.solve_sos_volume(a, c, box / b, deg, eps=eps)
+                else:
+                    sol = sos.solve_sos_ball(a, c, deg, eps=eps)
+            except InputError as exc:
+                rep.errors.append(f"{name} (margin {eps:g}): {exc}")
+                break
+            cert = certificates.build_sos(p, sol, u_min, method)
+            check = certificates.verify(cert)
+            found = Certified(name, cert, check, certificates.certified_radius(cert), solver=sol.solver)
+            if found.verified:
+                break
+        if found is not None:
+            rep.results.append(found)
     if volume_samples > 0:
         volume_ratios(rep, volume_samples, seed)
     if verdicts:
@@ -456,7 +471,8 @@ def write_stage(p: Params, out: Path) -> str:
     folder.mkdir(parents=True, exist_ok=True)
     for r in rep.results:
         if r.verified:
-            certificates.write(folder / f"{r.name}.json", r.cert)
+            # What was checked, for the reader; check-certificate ignores it and re-derives everything.
+            certificates.write(folder / f"{r.name}.json", {**r.cert, "checked": r.check.as_dict()})
     from pvtol_sym.outputs import write_json
 
     write_json(folder / "summary.json", _round_floats(rep.as_json()))

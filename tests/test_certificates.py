@@ -93,7 +93,7 @@ def test_quadratic_certificate_verifies(quad_cert: dict[str, Any]) -> None:
 
 
 def test_paper_construction_certificate_verifies() -> None:
-    cert = certificates.build_quadratic(P0, lyapunov_p(P0), 0.0, "lyapunov-eq39-Q=I")
+    cert = certificates.build_quadratic(P0, lyapunov_p(P0), 0.0, "lyapunov-eq39")
     assert certificates.verify(cert).verified
 
 

@@ -215,10 +215,16 @@ def test_direction_and_decay_objectives() -> None:
 def test_other_gains_and_u_min() -> None:
     # A different vehicle and a thrust floor: the whole chain still certifies and stays below the limit.
     p = Params(m=1.2, g=9.81, k_alt=(4.0, 8.0, 8.0, 4.0))
-    rep = regions.analyse(p, u_min=3.0, sos_degrees=(4,), volume_samples=0, verdicts=False)
+    rep = regions.analyse(p, u_min=3.0, sos_degrees=(4,), sos_volume_degrees=(4,), volume_samples=0, verdicts=False)
     assert rep.limit.b == pytest.approx(9.81 - 3.0 / 1.2)
     assert all(r.verified for r in rep.results)
     assert all(r.ball_radius < rep.limit.radius_lower for r in rep.results)
+    # Fast gains: the degree-6 Gram margin 1e-7 does not survive rounding, a larger one (retried) does.
+    fast = Params(k_alt=(16.0, 32.0, 24.0, 8.0))
+    rep = regions.analyse(fast, sos_degrees=(6,), sos_volume_degrees=(), volume_samples=0, verdicts=False)
+    sos6 = rep.by_name("sos-6")
+    assert sos6.verified and sos6.cert["sdp_margin"] != "1e-07"
+    assert 0.999 < sos6.ball_radius / rep.limit.radius < 1.0
 
 
 # --- the paper's regions --------------------------------------------------------------------------------
@@ -292,6 +298,8 @@ def test_region_json(capsys: pytest.CaptureFixture[str]) -> None:
         ["region", "--objective", "direction", "--direction", "1,2"],
         ["region", "--gains-alt", "1,1,1,1"],
         ["region", "--objective", "cube"],
+        ["region", "--samples", "-3"],
+        ["region", "--lyapunov-q", "1,1,0,1"],
     ],
 )
 def test_region_bad_input_exit_2(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
@@ -300,6 +308,18 @@ def test_region_bad_input_exit_2(argv: list[str], capsys: pytest.CaptureFixture[
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("pvtol-sym: error:")
+
+
+def test_lyapunov_q_changes_the_paper_construction() -> None:
+    q = np.diag([1.0, 1.0, 10.0, 1.0])
+    rep = regions.analyse(P0, lyapunov_q=q, sos_degrees=(), sos_volume_degrees=(), volume_samples=0, verdicts=False)
+    paper = rep.by_name("paper")
+    assert paper.verified
+    pm = regions.lyapunov_p(P0, q)
+    a = altitude.closed_loop(P0)
+    np.testing.assert_allclose(a.T @ pm + pm @ a, -q, atol=1e-12)  # eq (39) itself
+    default = regions.analyse(P0, sos_degrees=(), sos_volume_degrees=(), volume_samples=0, verdicts=False)
+    assert paper.ball_radius != pytest.approx(default.by_name("paper").ball_radius, rel=1e-3)
 
 
 def test_stage_is_deterministic_and_rechecks(tmp_path: Path) -> None:
