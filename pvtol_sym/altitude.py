@@ -32,11 +32,14 @@ from pvtol_sym import exact
 from pvtol_sym.params import Params, channel_matrix
 
 __all__ = [
+    "FLOAT_ALLOWANCE",
+    "PAPER_SET_POINT",
     "ExactLimit",
     "Peak",
     "TailBound",
     "ThrustConstraint",
     "admissible",
+    "claim_verdicts",
     "closed_loop",
     "closed_loop_exact",
     "derive_thrust_constraint",
@@ -59,6 +62,9 @@ Array = npt.NDArray[np.float64]
 #: Relative allowance for floating-point error in the matrix exponentials of the peak search (each value is
 #: a product of at most a few hundred 4x4 floating-point matrices of norm < 6, each accurate to ~1e-15).
 FLOAT_ALLOWANCE = 1e-12
+
+#: The paper's Section 4 set-point, used to embed counterexamples into full initial states and references.
+PAPER_SET_POINT = (-1.0, 1.5)
 
 
 def closed_loop(p: Params) -> Array:
@@ -564,8 +570,8 @@ def replay_in_nonlinear_loop(
     u_min: float = 0.0,
     t_final: float = 10.0,
     dt: float = 1e-3,
-    x_d: float = -1.0,
-    z_d: float = 1.5,
+    x_d: float = PAPER_SET_POINT[0],
+    z_d: float = PAPER_SET_POINT[1],
 ) -> dict[str, object]:
     """Fly the altitude error ``e0`` (x channel at rest) in the nonlinear closed loop; when does u reach u_min?
 
@@ -602,6 +608,53 @@ def replay_in_nonlinear_loop(
     }
 
 
+def claim_verdicts(p: Params) -> dict[str, dict[str, object]]:
+    """Verdicts for Theorems 3 (eq 76) and 4 (eq 82) in the claims format of the foundation issue.
+
+    ``{"thm3": {"status", "detail", "counterexample"}, "thm4": ...}``; ``status`` is ``"refuted"`` when the
+    claimed ball is not inside ``O_inf`` (then ``counterexample`` holds ``initial_state`` (8 values),
+    ``reference`` (10 values, the paper's set-point), ``t_fail`` (when u reaches 0 in the nonlinear closed
+    loop) and the flat error ``e0``), ``"confirmed"`` when it is (for other gains; the ball is then safe,
+    although the paper's proof still does not show it).
+    """
+    from pvtol_sym.numeric import hover_reference
+
+    radii = paper_claim_radii(p)
+    out: dict[str, dict[str, object]] = {}
+    for claim, key, eq in (("thm3", "eq76", "(76)"), ("thm4", "eq82", "(82)")):
+        v = paper_region_verdict(p, radii[key], replay=True)
+        lim = v["exact_limit_radius"]
+        if v["inside"]:
+            out[claim] = {
+                "status": "confirmed",
+                "detail": f"ball {eq} of radius {radii[key]:.6g} lies inside O_inf (largest safe ball {lim:.6g})",
+                "counterexample": None,
+            }
+            continue
+        ce = v["counterexample"]
+        assert isinstance(ce, dict)
+        replay = ce["nonlinear_replay"]
+        assert isinstance(replay, dict)
+        out[claim] = {
+            "status": "refuted",
+            "detail": (
+                f"ball {eq} of radius {radii[key]:.6g} is not inside the set of safe initial errors: the largest "
+                f"safe ball has radius {lim:.6g}; the counterexample start (|e0| = {ce['norm']:.6g}) reaches u = 0 at "
+                f"t = {replay['t_thrust_floor']:.6g} s (predicted {ce['t_violation']:.6g} s)"
+            ),
+            "counterexample": {
+                "initial_state": replay["initial_state"],
+                "reference": [float(x) for x in hover_reference(*PAPER_SET_POINT)],
+                "t_fail": replay["t_thrust_floor"],
+                "t_predicted": ce["t_violation"],
+                "e0": ce["e0"],
+                "radius": radii[key],
+                "exact_limit_radius": lim,
+            },
+        }
+    return out
+
+
 # --- physical meaning ----------------------------------------------------------------------------------
 
 
@@ -621,4 +674,4 @@ def hover_initial_state(p: Params, e_alt: npt.ArrayLike, x_d: float = 0.0, z_d: 
     from pvtol_sym.numeric import flat_state_inverse, hover_reference
 
     xi = hover_reference(x_d, z_d)[:8] + embed_error(e_alt)
-    return flat_state_inverse(p, xi)
+    return flat_state_inverse(p, xi) + 0.0  # + 0.0 turns arctan2's -0.0 into 0.0 (cleaner JSON)

@@ -16,8 +16,9 @@ that the ball of a stated radius lies inside ``S``. Two kinds:
     normalised ball radius ``r`` (the radius in ``e`` is ``b r``).
 
 Every number is a ``"p/q"`` string. A ``checked`` field (the writer's own check results) and ``summary``
-(floats) are for the reader only: :func:`verify` ignores them. Floats recorded beside the parameters (the gains, m, g, u_min) must equal
-their exact rationals (``Fraction(float)``), the constraint and ``A_cl`` are re-derived from the parameters,
+(floats) are for the reader only: :func:`verify` ignores them. Floats recorded beside the parameters (the
+gains, m, g, u_min) must equal their exact rationals (``Fraction(float)``), the constraint and ``A_cl`` are
+re-derived from the parameters,
 and anything inconsistent or malformed is rejected as *unreadable* (:class:`CertificateFormatError`, exit 2);
 a well-formed file whose mathematics fails is *not verified* (exit 1, naming the failed check). Nothing from
 a floating-point solver is trusted: only what passes :func:`verify` is called certified.
@@ -357,7 +358,7 @@ def verify(cert: dict[str, Any]) -> CheckResult:
     kind, a, c, b, decay = _common(cert)
     if kind == "quadratic":
         return _verify_quadratic(cert, a, c, b, decay)
-    return _verify_sos(cert, a, c, b)
+    return _verify_sos(cert, a, c, b, decay)
 
 
 def _verify_quadratic(
@@ -406,8 +407,13 @@ def _exponents(d: Any, what: str, degree: int) -> list[tuple[int, ...]]:
     return out
 
 
-def _verify_sos(cert: dict[str, Any], a: exact.Matrix, c: list[Fraction], b: Fraction) -> CheckResult:
+def _verify_sos(
+    cert: dict[str, Any], a: exact.Matrix, c: list[Fraction], b: Fraction, decay: Fraction
+) -> CheckResult:
     from pvtol_sym.sos import monomials
+
+    if decay != 0:
+        raise CertificateFormatError("sos certificates do not claim a decay rate (decay_rate must be 0)")
 
     degree = _get(cert, "degree")
     if isinstance(degree, bool) or not isinstance(degree, int) or degree not in (2, 4, 6, 8):

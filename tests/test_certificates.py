@@ -241,7 +241,10 @@ def test_forged_sos_structure_is_unreadable(sos_cert: dict[str, Any]) -> None:
     def degree(c: dict[str, Any]) -> None:
         c["degree"] = 5
 
-    for edit in (basis, term, degree):
+    def decay(c: dict[str, Any]) -> None:
+        c["decay_rate"] = "1/10"
+
+    for edit in (basis, term, degree, decay):
         with pytest.raises(certificates.CertificateFormatError):
             certificates.verify(_with(sos_cert, edit))
 
