@@ -1,9 +1,9 @@
 """Figures ``region_*.png``: two-dimensional slices of the certified sets, the exact limit and sampled runs.
 
-The sampled runs are trajectories of the flat altitude error, which is exactly linear under the linearising
-feedback (until ``u = 0``), so each is computed with matrix exponentials on a time grid
-(:func:`pvtol_sym.altitude.admissible`); the tests replay some of them in the nonlinear
-:func:`pvtol_sym.simulate.simulate`. Deterministic: Agg backend, fixed seed, no software/date metadata.
+The sampled runs are nonlinear closed-loop runs of the RK4 batch simulator (:mod:`pvtol_sym.batch`), x
+channel at rest, at the paper's set-point; the exact-limit shading is the linear prediction
+(:func:`pvtol_sym.altitude.admissible`), so the markers also cross-check the two. Deterministic: Agg
+backend, fixed seed, no software/date metadata.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
 from pvtol_sym import altitude
-from pvtol_sym.regions import RegionReport, values
+from pvtol_sym.regions import RegionReport, batch_reaches, values
 
 __all__ = ["write_figures"]
 
@@ -83,7 +83,7 @@ def _slice(
     rng = np.random.default_rng(11)
     samp = rng.uniform(-half, half, size=(n_runs, 2))
     spts = samp[:, :1] * u1 + samp[:, 1:] * u2
-    safe = altitude.admissible(rep.params, spts, rep.u_min, dt=0.005)[0]
+    safe: npt.NDArray[np.bool_] = np.logical_not(batch_reaches(rep.params, spts, rep.u_min)["reached"])
     s1, s2 = to_axes(samp[:, 0], samp[:, 1])
     ax.scatter(s1[safe], s2[safe], s=10, marker="o", color="tab:green", zorder=3)
     ax.scatter(s1[~safe], s2[~safe], s=14, marker="x", color="tab:red", zorder=3)

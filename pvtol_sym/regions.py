@@ -38,9 +38,11 @@ __all__ = [
     "Certified",
     "RegionReport",
     "analyse",
+    "batch_reaches",
     "lyapunov_p",
     "members",
     "physical_table",
+    "sampled_check",
     "sdp_quadratic",
     "values",
     "volume_box",
@@ -392,6 +394,57 @@ def physical_table(rep: RegionReport) -> list[dict[str, object]]:
     return rows
 
 
+# --- sampled nonlinear runs ----------------------------------------------------------------------------
+
+
+def batch_reaches(p: Params, e0: npt.ArrayLike, u_min: float = 0.0, t_final: float = 25.0) -> dict[str, Array]:
+    """Fly altitude errors ``(N, 4)`` (x channel at rest, the paper's set-point) with the RK4 batch simulator.
+
+    ``reached`` means the run hit the singularity or its sampled ``z'' + g = u cos(theta)/m`` went to
+    ``u_min/m`` or below (the constraint of :func:`pvtol_sym.altitude.derive_thrust_constraint`); ``margin``
+    is the sampled minimum of ``z'' + g - u_min/m`` and ``sampling_error`` the batch's bound on how far the
+    continuous minimum can lie below the samples.
+    """
+    from pvtol_sym.batch import simulate_batch
+    from pvtol_sym.numeric import hover_reference
+
+    e0 = np.atleast_2d(np.asarray(e0, dtype=float))
+    x_d, z_d = altitude.PAPER_SET_POINT
+    s0 = altitude.hover_initial_state(p, e0, x_d=x_d, z_d=z_d)
+    res = simulate_batch(p, s0, hover_reference(x_d, z_d), t_final, progress=False)
+    margin = res.min_vertical_accel - u_min / p.m
+    return {
+        "reached": np.asarray(res.singular | (margin <= 0), dtype=bool),
+        "margin": margin,
+        "sampling_error": res.min_vertical_accel_sampling_error,
+    }
+
+
+def sampled_check(rep: RegionReport, n_per_set: int = 200, seed: int = 7) -> dict[str, dict[str, object]]:
+    """Nonlinear batch runs from the boundaries of the certified sets (scaled by 0.999): none may reach u_min.
+
+    Directions are uniform on the unit sphere; each start is 0.999 x the set's extent in that direction, the
+    hardest starts a set contains. Returns per set ``{"runs", "reached", "min_margin", "max_sampling_error"}``.
+    """
+    rng = np.random.default_rng(seed)
+    out: dict[str, dict[str, object]] = {}
+    for r in rep.results:
+        if not r.verified:
+            continue
+        d = rng.normal(size=(n_per_set, 4))
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        ext = np.array([_extent(r.cert, di) for di in d])
+        ok = np.isfinite(ext)
+        runs = batch_reaches(rep.params, 0.999 * ext[ok, None] * d[ok], rep.u_min)
+        out[r.name] = {
+            "runs": int(np.count_nonzero(ok)),
+            "reached": int(np.count_nonzero(runs["reached"])),
+            "min_margin": float(np.min(runs["margin"])),
+            "max_sampling_error": float(np.max(runs["sampling_error"])),
+        }
+    return out
+
+
 # --- membership tests and volume ratios ----------------------------------------------------------------
 
 
@@ -475,14 +528,23 @@ def write_stage(p: Params, out: Path) -> str:
             certificates.write(folder / f"{r.name}.json", {**r.cert, "checked": r.check.as_dict()})
     from pvtol_sym.outputs import write_json
 
-    write_json(folder / "summary.json", _round_floats(rep.as_json()))
+    summary = rep.as_json()
+    summary["sampled_runs"] = {
+        "method": "RK4 batch simulator (pvtol_sym.batch), 25 s, dt 0.01 s, starts at 0.999 x the boundary of each "
+        "certified set in uniformly random directions, x channel at rest, set-point (-1, 1.5) m",
+        "per_set": (checks := sampled_check(rep)),
+    }
+    write_json(folder / "summary.json", _round_floats(summary))
     from pvtol_sym import region_plots
 
     figs = region_plots.write_figures(rep, out / "figures")
     best = rep.best()
     quad = rep.best_quadratic()
     n_ok = sum(r.verified for r in rep.results)
+    n_runs = sum(int(v["runs"]) for v in checks.values())  # type: ignore[call-overload]
+    n_bad = sum(int(v["reached"]) for v in checks.values())  # type: ignore[call-overload]
     return (
+        f"{n_runs} boundary runs, {n_bad} reached u_min; "
         f"{n_ok}/{len(rep.results)} certificates verified; best {best.name if best else '-'} "
         f"{(best.ball_radius / rep.limit.radius) if best else 0:.4f} r*, quadratic "
         f"{(quad.ball_radius / rep.limit.radius) if quad else 0:.4f} r* (r* = {rep.limit.radius:.4f}); "

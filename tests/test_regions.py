@@ -366,3 +366,21 @@ def test_physical_table(report: regions.RegionReport) -> None:
     ts = np.linspace(0.0, 20.0, 20001)
     z2 = [(sla.expm(a * t) @ np.array([0.0, up, 0.0, 0.0]))[2] for t in ts[::20]]
     assert min(z2) == pytest.approx(-P0.g, abs=1e-3)
+
+
+def test_batch_runs_agree_with_the_linear_prediction_and_the_certificates(report: regions.RegionReport) -> None:
+    rng = np.random.default_rng(17)
+    pts = rng.uniform(-15.0, 15.0, size=(300, 4))
+    pts = pts[pts[:, 2] > -0.95 * P0.g]  # starts with u(0) > 0 at theta = 0
+    inside, uncertain = altitude.admissible(P0, pts)
+    runs = regions.batch_reaches(P0, pts)
+    # Every run that reached u = 0 must start outside O_inf; every run that stayed clear of it (sampled margin
+    # well above the RK4 sampling bound) inside. Borderline linear-grid cases are left out.
+    clear = ~uncertain & (runs["reached"] | (runs["margin"] > 10 * runs["sampling_error"]))
+    assert clear.sum() > 0.9 * len(pts) and 0 < runs["reached"].sum() < len(pts)
+    assert np.array_equal(runs["reached"][clear], ~inside[clear])
+    checks = regions.sampled_check(report, n_per_set=40)
+    assert set(checks) == {r.name for r in report.results}
+    for v in checks.values():
+        assert v["runs"] == 40 and v["reached"] == 0
+        assert v["min_margin"] > v["max_sampling_error"]  # type: ignore[operator]
