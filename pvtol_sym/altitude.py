@@ -510,7 +510,8 @@ def paper_region_verdict(
 
     Returns
     -------
-    dict with ``inside`` (bool; decided on the certified bracket: True only if ``radius <= radius_lower``),
+    dict with ``inside`` (decided on the certified bracket: True if ``radius <= radius_lower``, False if
+    ``radius > radius_upper``, None in between),
     ``radius``, ``exact_limit_radius``, ``exact_limit_bracket``, ``ratio`` (= radius / exact limit), and,
     when not inside, ``counterexample`` ``{"e0", "norm", "t_violation", "peak_output", "b", "u0", "du0"}``
     (plus ``nonlinear_replay`` from :func:`replay_in_nonlinear_loop` when ``replay``).
@@ -528,6 +529,10 @@ def paper_region_verdict(
     }
     if r <= lim.radius_lower:
         out["inside"] = True
+        return out
+    if r <= lim.radius_upper:
+        # Inside the certified bracket of r*: floating point cannot decide (e.g. radius == r* exactly).
+        out["inside"] = None
         return out
     out["inside"] = False
     c, b = thrust_constraint(p, u_min)
@@ -624,10 +629,11 @@ def claim_verdicts(p: Params) -> dict[str, dict[str, object]]:
     for claim, key, eq in (("thm3", "eq76", "(76)"), ("thm4", "eq82", "(82)")):
         v = paper_region_verdict(p, radii[key], replay=True)
         lim = v["exact_limit_radius"]
-        if v["inside"]:
+        if v["inside"] is not False:
+            word = "lies inside" if v["inside"] else "cannot be told apart (floating point) from the boundary of"
             out[claim] = {
-                "status": "confirmed",
-                "detail": f"ball {eq} of radius {radii[key]:.6g} lies inside O_inf (largest safe ball {lim:.6g})",
+                "status": "confirmed" if v["inside"] else "unverified",
+                "detail": f"ball {eq} of radius {radii[key]:.6g} {word} O_inf (largest safe ball {lim:.6g})",
                 "counterexample": None,
             }
             continue

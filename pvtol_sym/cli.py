@@ -199,7 +199,7 @@ def _cmd_region(args: argparse.Namespace) -> int:
         volume_samples=args.samples,
     )
     if args.json:
-        print(json.dumps(rep.as_json(), indent=2, sort_keys=True))
+        print(json.dumps(rep.as_json(), indent=2, sort_keys=True, allow_nan=False))
     else:
         print("\n".join(rep.summary_lines()))
     return 0

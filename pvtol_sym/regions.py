@@ -163,7 +163,7 @@ class RegionReport:
     verdicts: dict[str, dict[str, object]] = field(default_factory=dict)
     volume_box: list[float] = field(default_factory=list)
     volume_samples: int = 0
-    volume_limit_fraction: float = math.nan
+    volume_limit_fraction: float | None = None
     union_volume_ratio: float | None = None
     errors: list[str] = field(default_factory=list)
 
@@ -240,9 +240,9 @@ class RegionReport:
         if self.union_volume_ratio is not None:
             lines.append(f"union of the certified sets: volume ratio {self.union_volume_ratio:.3f} (in the box)")
         for name, v in self.verdicts.items():
-            word = "holds" if v["inside"] else "FAILS"
+            word = {True: "holds", False: "FAILS", None: "undecided (radius within the bracket of r*)"}[v["inside"]]  # type: ignore[index]
             extra = ""
-            if not v["inside"]:
+            if v["inside"] is False:
                 ce = v["counterexample"]
                 assert isinstance(ce, dict)
                 extra = f"; counterexample |e0| = {ce['norm']:.4f} reaches u = u_min at t = {ce['t_violation']:.4f} s"

@@ -283,6 +283,9 @@ def test_claim_verdicts_format() -> None:
 def test_paper_verdict_inside_below_the_limit() -> None:
     v = altitude.paper_region_verdict(P0, 0.99 * altitude.exact_limit(P0).radius)
     assert v["inside"] is True and "counterexample" not in v
+    # Exactly at r* the bracket cannot decide: undecided, never a fake counterexample.
+    v = altitude.paper_region_verdict(P0, altitude.exact_limit(P0).radius)
+    assert v["inside"] is None and "counterexample" not in v
     with pytest.raises(ValueError):
         altitude.paper_region_verdict(P0, -1.0)
 
