@@ -107,6 +107,7 @@ def _num(x: float) -> dict[str, object]:
 
 
 def _header(p: Params, u_min: float, kind: str, method: str, decay: float) -> dict[str, Any]:
+    """The fields every certificate shares; the constraint comes from the SymPy derivation."""
     from pvtol_sym.altitude import closed_loop_exact, derive_thrust_constraint
 
     con = derive_thrust_constraint(p, u_min)

@@ -71,19 +71,23 @@ def parse_fraction(text: object, what: str) -> Fraction:
 
 
 def mat_transpose(a: Sequence[Sequence[Fraction]]) -> Matrix:
+    """Transpose."""
     return [list(col) for col in zip(*a, strict=True)]
 
 
 def mat_mul(a: Sequence[Sequence[Fraction]], b: Sequence[Sequence[Fraction]]) -> Matrix:
+    """Exact matrix product ``a b``."""
     bt = mat_transpose(b)
     return [[sum((x * y for x, y in zip(row, col, strict=True)), Fraction(0)) for col in bt] for row in a]
 
 
 def mat_add(a: Sequence[Sequence[Fraction]], b: Sequence[Sequence[Fraction]]) -> Matrix:
+    """Exact sum ``a + b``."""
     return [[x + y for x, y in zip(ra, rb, strict=True)] for ra, rb in zip(a, b, strict=True)]
 
 
 def mat_scale(s: Fraction, a: Sequence[Sequence[Fraction]]) -> Matrix:
+    """Exact ``s a``."""
     return [[s * x for x in row] for row in a]
 
 
@@ -146,6 +150,7 @@ def _clean(p: Mapping[tuple[int, ...], Fraction]) -> Poly:
 
 
 def poly_add(*ps: Mapping[tuple[int, ...], Fraction]) -> Poly:
+    """Sum of polynomials."""
     out: dict[tuple[int, ...], Fraction] = {}
     for p in ps:
         for k, v in p.items():
@@ -154,10 +159,12 @@ def poly_add(*ps: Mapping[tuple[int, ...], Fraction]) -> Poly:
 
 
 def poly_scale(s: Fraction, p: Mapping[tuple[int, ...], Fraction]) -> Poly:
+    """``s p``."""
     return _clean({k: s * v for k, v in p.items()})
 
 
 def poly_mul(p: Mapping[tuple[int, ...], Fraction], q: Mapping[tuple[int, ...], Fraction]) -> Poly:
+    """Product of two polynomials."""
     out: dict[tuple[int, ...], Fraction] = {}
     for kp, vp in p.items():
         for kq, vq in q.items():
@@ -167,6 +174,7 @@ def poly_mul(p: Mapping[tuple[int, ...], Fraction], q: Mapping[tuple[int, ...], 
 
 
 def poly_pow(p: Mapping[tuple[int, ...], Fraction], k: int, nvars: int) -> Poly:
+    """``p**k`` (``nvars`` fixes the exponent length of the constant 1 for ``k = 0``)."""
     out: Poly = {(0,) * nvars: Fraction(1)}
     for _ in range(k):
         out = poly_mul(out, p)

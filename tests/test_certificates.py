@@ -277,3 +277,24 @@ def test_cli_exit_2_on_truncated_and_missing_files(tmp_path: Path, quad_cert: di
     path.write_text(text[: len(text) // 2], encoding="utf-8")
     assert main(["check-certificate", str(path)]) == 2
     assert main(["check-certificate", str(tmp_path / "does-not-exist.json")]) == 2
+
+
+@st.composite
+def _stable_gains(draw: st.DrawFn) -> tuple[float, float, float, float]:
+    # Products of two stable quadratics s^2 + a s + b: always Hurwitz, with varied damping.
+    a1, b1, a2, b2 = (draw(st.floats(0.3, 4.0)) for _ in range(4))
+    c = np.polymul([1.0, a1, b1], [1.0, a2, b2])
+    return (float(c[4]), float(c[3]), float(c[2]), float(c[1]))
+
+
+@settings(max_examples=12, deadline=None)
+@given(_stable_gains(), st.floats(0.0, 10.0))
+def test_certified_ball_never_exceeds_the_exact_limit(gains: tuple[float, float, float, float], u_min: float) -> None:
+    # Two independent computations: the exact-arithmetic certificate and the floating-point bracket of r*.
+    p = Params(k_alt=gains)
+    pm, _ = sdp_quadratic(p, "ball", u_min)
+    cert = certificates.build_quadratic(p, pm, u_min, "sdp-ball")
+    res = certificates.verify(cert)
+    assert res.verified, res.failed
+    lim = altitude.exact_limit(p, u_min)
+    assert certificates.quadratic_ball_radius(cert) <= lim.radius_upper
