@@ -154,7 +154,7 @@ def _sample_inside(report: regions.RegionReport, name: str, n: int, seed: int) -
     return pts
 
 
-@pytest.mark.parametrize("name", ["paper", "ball", "volume", "sos-6"])
+@pytest.mark.parametrize("name", ["paper", "ball", "volume", "sos-4", "sos-6", "sos-4-vol", "sos-6-vol"])
 def test_no_sampled_run_inside_a_certified_set_reaches_the_constraint(
     report: regions.RegionReport, name: str
 ) -> None:
