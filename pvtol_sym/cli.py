@@ -70,11 +70,32 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     from pvtol_sym.claims import report_json, summary_table, verify_all
 
     claims = verify_all(params_from_args(args))
+    if args.claim:
+        known = {c.id: c for c in claims}
+        missing = [i for i in args.claim if i not in known]
+        if missing:
+            raise InputError(f"unknown claim id {', '.join(missing)}; known: {', '.join(known)}")
+        claims = [known[i] for i in args.claim]
     if args.json:
         print(json.dumps(report_json(claims), indent=2, sort_keys=True))
     else:
         print(summary_table(claims, brief=not args.full))
     return 0
+
+
+def _cmd_codegen(args: argparse.Namespace) -> int:
+    from pvtol_sym.codegen import write_library
+
+    files = write_library(params_from_args(args), Path(args.out))
+    for f in files:
+        print(f)
+    return 0
+
+
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from pvtol_sym.bench import main as bench_main
+
+    return bench_main(params_from_args(args), calls=args.calls, repeats=args.repeats, cc=args.cc)
 
 
 def _floats(text: str, n: int, name: str) -> list[float]:
@@ -149,21 +170,18 @@ def _load_counterexample(p: Params, claim_id: str | None, path: str | None) -> d
         if not isinstance(data, dict):
             raise InputError(f"counterexample file {path} must hold a JSON object")
         return data
-    try:
-        from pvtol_sym.claims import verify_all
-    except ImportError:
-        raise InputError("the claims module is not available, so --from-claim cannot find counterexamples") from None
+    from pvtol_sym.claims import verify_all
+
     claims = verify_all(p)
     ids = [c.id for c in claims]
     for c in claims:
         if c.id == claim_id:
-            cx = getattr(c, "counterexample", None)
-            if not cx:
-                with_cx = [c2.id for c2 in claims if getattr(c2, "counterexample", None)]
+            if not c.counterexample:
+                with_cx = [c2.id for c2 in claims if c2.counterexample]
                 raise InputError(
                     f"claim {claim_id} has no counterexample; claims with one: {', '.join(with_cx) or 'none'}"
                 )
-            return {"id": claim_id, **dict(cx)}
+            return {"id": claim_id, **c.counterexample}
     raise InputError(f"unknown claim {claim_id!r}; known: {', '.join(ids)}")
 
 
@@ -221,6 +239,16 @@ def _cmd_check_certificate(args: argparse.Namespace) -> int:
 Command = Callable[[argparse.Namespace], int]
 
 
+def _positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if n <= 0:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return n
+
+
 def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     ap = _Parser(prog="pvtol-sym", description=__doc__.splitlines()[0] if __doc__ else None)
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -234,8 +262,21 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     v = sub.add_parser("verify", help="check every numbered equation and claim of the paper")
     v.add_argument("--json", action="store_true", help="machine-readable report")
     v.add_argument("--full", action="store_true", help="print printed/derived forms and details too")
+    v.add_argument("--claim", action="append", metavar="ID", help="only this claim (repeatable), e.g. thm3")
     _add_params(v)
     commands["verify"] = _cmd_verify
+
+    c = sub.add_parser("codegen", help="write the embeddable C controller library (generated/c/)")
+    c.add_argument("--out", default=str(DEFAULT_OUT / "c"), help="output folder (default %(default)s)")
+    _add_params(c)
+    commands["codegen"] = _cmd_codegen
+
+    b = sub.add_parser("bench", help="time the generated C controller against hand-written C, CasADi and numpy")
+    b.add_argument("--calls", type=_positive_int, default=50_000, help="C calls per timing (default %(default)s)")
+    b.add_argument("--repeats", type=_positive_int, default=201, help="timings per variant (default %(default)s)")
+    b.add_argument("--cc", default=None, help="C compiler (default: cc, gcc or clang on PATH)")
+    _add_params(b)
+    commands["bench"] = _cmd_bench
 
     sm = sub.add_parser("simulate", help="fly the closed loop: the paper's Section 4 scenario, tracking, replays")
     sm.add_argument("--scenario", choices=SIM_SCENARIOS, default="paper",
