@@ -268,7 +268,8 @@ def load(path: Path) -> dict[str, Any]:
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise CertificateFormatError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+        where = f"line {exc.lineno} column {exc.colno}"
+        raise CertificateFormatError(f"{path}: not valid JSON ({exc.msg}: {where})") from None
     if not isinstance(data, dict):
         raise CertificateFormatError(f"{path}: a certificate must be a JSON object")
     return data
