@@ -34,13 +34,14 @@ class Stage:
 
 def stages() -> list[Stage]:
     """The generators of ``pvtol-sym all``, in order."""
-    from pvtol_sym import codegen, figures, report
+    from pvtol_sym import codegen, figures, regions, report
 
     return [
         Stage("equations", report.write_equations),
         Stage("claims", report.write_claims),
         Stage("figures", figures.write_figures),
         Stage("c", codegen.run_stage),
+        Stage("certificates", regions.write_stage),
     ]
 
 
