@@ -39,7 +39,6 @@ __all__ = [
     "TailBound",
     "ThrustConstraint",
     "admissible",
-    "claim_verdicts",
     "closed_loop",
     "closed_loop_exact",
     "derive_thrust_constraint",
@@ -611,54 +610,6 @@ def replay_in_nonlinear_loop(
         "initial_state": [float(x) for x in s0],
         "dt": dt,
     }
-
-
-def claim_verdicts(p: Params) -> dict[str, dict[str, object]]:
-    """Verdicts for Theorems 3 (eq 76) and 4 (eq 82) in the claims format of the foundation issue.
-
-    ``{"thm3": {"status", "detail", "counterexample"}, "thm4": ...}``; ``status`` is ``"refuted"`` when the
-    claimed ball is not inside ``O_inf`` (then ``counterexample`` holds ``initial_state`` (8 values),
-    ``reference`` (10 values, the paper's set-point), ``t_fail`` (when u reaches 0 in the nonlinear closed
-    loop) and the flat error ``e0``), ``"confirmed"`` when it is (for other gains; the ball is then safe,
-    although the paper's proof still does not show it).
-    """
-    from pvtol_sym.numeric import hover_reference
-
-    radii = paper_claim_radii(p)
-    out: dict[str, dict[str, object]] = {}
-    for claim, key, eq in (("thm3", "eq76", "(76)"), ("thm4", "eq82", "(82)")):
-        v = paper_region_verdict(p, radii[key], replay=True)
-        lim = v["exact_limit_radius"]
-        if v["inside"] is not False:
-            word = "lies inside" if v["inside"] else "cannot be told apart (floating point) from the boundary of"
-            out[claim] = {
-                "status": "confirmed" if v["inside"] else "unverified",
-                "detail": f"ball {eq} of radius {radii[key]:.6g} {word} O_inf (largest safe ball {lim:.6g})",
-                "counterexample": None,
-            }
-            continue
-        ce = v["counterexample"]
-        assert isinstance(ce, dict)
-        replay = ce["nonlinear_replay"]
-        assert isinstance(replay, dict)
-        out[claim] = {
-            "status": "refuted",
-            "detail": (
-                f"ball {eq} of radius {radii[key]:.6g} is not inside the set of safe initial errors: the largest "
-                f"safe ball has radius {lim:.6g}; the counterexample start (|e0| = {ce['norm']:.6g}) reaches u = 0 at "
-                f"t = {replay['t_thrust_floor']:.6g} s (predicted {ce['t_violation']:.6g} s)"
-            ),
-            "counterexample": {
-                "initial_state": replay["initial_state"],
-                "reference": [float(x) for x in hover_reference(*PAPER_SET_POINT)],
-                "t_fail": replay["t_thrust_floor"],
-                "t_predicted": ce["t_violation"],
-                "e0": ce["e0"],
-                "radius": radii[key],
-                "exact_limit_radius": lim,
-            },
-        }
-    return out
 
 
 # --- physical meaning ----------------------------------------------------------------------------------

@@ -210,10 +210,10 @@ def _gains_claim(eq: PrintedEquation, p: Params) -> Claim:
 
 
 def _region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> list[Claim]:
-    """eq76/eq82 (the sets) and thm3/thm4 (their invariance), against the exact limit."""
+    """eq82 (the set at t = 0), thm3/thm4 (invariance of the balls (76), (82)) against the exact limit, and eq76."""
     c, b = altitude.thrust_constraint(p, 0.0)
-    peak = altitude.peak_output_gain(altitude.closed_loop(p), c)
-    exact_radius = b / peak.gain
+    lim = altitude.exact_limit(p)
+    exact_radius = lim.radius
     instant_radius = b / float(np.linalg.norm(c))
     out: list[Claim] = []
 
@@ -223,9 +223,7 @@ def _region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> l
     r82 = float(r82_expr.subs({ud: m * g, thd: 0}).subs({m: p.m, g: p.g}))
     singular_point = np.array([0.0, 0.0, -p.g, 0.0])
     ref4 = numeric.hover_reference(-1.0, 1.5)
-    xi_sing = ref4[:8].copy()
-    xi_sing[1::2] += singular_point
-    s_sing = np.array([xi_sing[0], 0.0, xi_sing[1], 0.0, 0.0, 0.0, 0.0, 0.0])
+    s_sing = altitude.hover_initial_state(p, singular_point, x_d=-1.0, z_d=1.5)
     out.append(_eq_claim(
         eq82, "refuted" if np.linalg.norm(singular_point) < r82 else "confirmed",
         rf"\text{{at hover }} (u_d = m g, \theta_d = 0): \text{{radius}} = {r82:.6g} > "
@@ -235,7 +233,7 @@ def _region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> l
         f"{np.linalg.norm(singular_point):.6g} and lies inside Omega: the set contains the singularity itself. The "
         f"error is eq (84): z_d'' = u_d cos(theta_d)/m - g, so Delta z'' = (u cos th - u_d cos th_d)/m and at u = 0 "
         f"|Delta z''| = u_d cos(theta_d)/m = {p.g:g}, not {r82:.6g}.",
-        {"initial_state": [float(v) for v in s_sing], "reference": [float(v) for v in ref4], "t_fail": 0.0,
+        {"initial_state": [float(v) + 0.0 for v in s_sing], "reference": [float(v) for v in ref4], "t_fail": 0.0,
          "control": "corrected", "singularity_reached": True, "what": "the state itself has u = 0"},
     ))
 
@@ -246,35 +244,44 @@ def _region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> l
         limit = (
             f"The largest ball of initial altitude errors from which z'' + g stays > 0 for all t (which guarantees "
             f"u != 0, and is also necessary for it when the translation is at rest, as Omega allows) has radius "
-            f"g / sup_t ||c^T exp(A_cl t)|| = {b:g} / {peak.gain:.9g} = {exact_radius:.9g} (peak at t = "
-            f"{peak.t:.6g} s); the claimed radius is {radius:.6g} ({radius / exact_radius:.4g} x the limit)"
+            f"g / sup_t ||c^T exp(A_cl t)|| = {b:g} / {lim.peak.gain:.9g} = {exact_radius:.9g}, certified within "
+            f"[{lim.radius_lower:.11g}, {lim.radius_upper:.11g}] (peak at t = {lim.peak.t:.6g} s; "
+            f"pvtol_sym.altitude.exact_limit); the claimed radius is {radius:.6g} "
+            f"({radius / exact_radius:.4g} x the limit)"
             + (" at the paper's hover reference." if thm == "thm4" else ".")
         )
+        verdict = altitude.paper_region_verdict(p, radius)
         cx = None
-        if radius > exact_radius:
-            r0 = 0.5 * (exact_radius + radius)  # halfway between the exact limit and the claimed radius
-            e0, _ = altitude.worst_initial_error(p, r0)
-            xi0 = ref[:8].copy()
-            xi0[1::2] += e0
-            s0 = numeric.flat_state_inverse(p, xi0)
-            t_lin = _first_crossing(p, e0, b)
+        refuted = False
+        if verdict["inside"] is False:
+            ce = verdict["counterexample"]
+            assert isinstance(ce, dict)
+            e0 = np.array(ce["e0"], dtype=float)
+            s0 = altitude.hover_initial_state(p, e0, x_d=float(ref[0]), z_d=float(ref[1]))
+            t_lin = ce["t_violation"]
             cx = _counterexample(p, s0, ref, 25.0, "corrected",
-                                 f"initial altitude error {np.round(e0, 6).tolist()} (norm {r0:.6g} < {radius:.6g}), "
-                                 f"translation at rest; the linear error dynamics reach z'' = -g at t = {t_lin:.6g} s")
+                                 f"initial altitude error {np.round(e0, 6).tolist()} (norm {ce['norm']:.6g} < "
+                                 f"{radius:.6g}), translation at rest, theta(0) = 0; the linear error dynamics reach "
+                                 f"z'' = -g at t = {t_lin:.6g} s")
+            refuted = bool(cx["singularity_reached"])
             detail = (
-                f"{limit} Counterexample found by maximising the overshoot over the ball of radius {r0:.6g}; "
-                f"replayed in the nonlinear closed loop (control law {law_eq} in its corrected form): "
+                f"{limit} Counterexample found by maximising the overshoot over the starts of norm {ce['norm']:.6g} "
+                f"that are upright with u(0) > 0 (pvtol_sym.altitude.paper_region_verdict); replayed in the "
+                f"nonlinear closed loop (control law {law_eq} in its corrected form): "
                 + (f"the thrust reaches the singularity at t = {cx['t_fail']} s (linear prediction {t_lin:.6g} s)."
-                   if cx["singularity_reached"] else "the thrust did not reach the singularity in 25 s.")
+                   if refuted else "the thrust did not reach the singularity in 25 s.")
                 + " The proof's flaw is eq (80): a level set of V_alt bounds ||e(t)|| by sqrt(lambda_max/lambda_min)"
                   " ||e_0||, not by ||e_0||, so the norm of the error can grow."
             )
-            refuted = bool(cx["singularity_reached"])
-        else:
+            status = "refuted" if refuted else "unverified"
+        elif verdict["inside"] is True:
             detail = f"{limit} Every trajectory from the claimed ball keeps the thrust positive for these gains."
-            refuted = False
+            status = "confirmed"
+        else:
+            detail = f"{limit} The claimed radius lies inside the certified bracket: floating point cannot decide."
+            status = "unverified"
         out.append(Claim(
-            thm, "theorem", "refuted" if refuted else ("confirmed" if cx is None else "unverified"),
+            thm, "theorem", status,
             rf"\text{{Theorem {3 if thm == 'thm3' else 4}: region (" + eqno + r") avoids } u = 0",
             f"exact limit radius {exact_radius:.9g} vs claimed {radius:.6g}",
             detail, cx if refuted else None, "Theorem 3" if thm == "thm3" else "Theorem 4",
@@ -304,20 +311,6 @@ def _eq76_claim(p: Params, eq76: PrintedEquation, thm3: Claim, instant_radius: f
         f"the hover equilibrium (norm {hover_norm:g} = g) outside.",
         thm3.counterexample,
     )
-
-
-def _first_crossing(p: Params, e0: Array, b: float) -> float:
-    import scipy.linalg as sla
-
-    a = altitude.closed_loop(p)
-    ts = np.linspace(0.0, 30.0, 30001)
-    step = sla.expm(a * (ts[1] - ts[0]))
-    e = e0.copy()
-    for t in ts:
-        if -e[2] >= b:
-            return float(t)
-        e = step @ e
-    return float("nan")
 
 
 def _eq80_claim(p: Params, eq80: PrintedEquation, thm3: Claim) -> Claim:

@@ -266,20 +266,6 @@ def _first_thrust_zero(sim: SimResult) -> float | None:
     return float(sim.t[i - 1] + (sim.t[i] - sim.t[i - 1]) * u[i - 1] / (u[i - 1] - u[i]))
 
 
-def test_claim_verdicts_format() -> None:
-    verdicts = altitude.claim_verdicts(P0)
-    assert set(verdicts) == {"thm3", "thm4"}
-    for v in verdicts.values():
-        assert v["status"] == "refuted"
-        ce = v["counterexample"]
-        assert isinstance(ce, dict)
-        assert len(ce["initial_state"]) == 8 and len(ce["reference"]) == 10
-        assert ce["t_fail"] == pytest.approx(ce["t_predicted"], abs=1e-3)
-        # Replaying the recorded initial state and reference reaches u = 0 at the recorded time.
-        sim = simulate(P0, np.array(ce["initial_state"]), np.array(ce["reference"]), 3.0, dt=0.001)
-        assert _first_thrust_zero(sim) == pytest.approx(ce["t_fail"], abs=1e-3)
-
-
 def test_paper_verdict_inside_below_the_limit() -> None:
     v = altitude.paper_region_verdict(P0, 0.99 * altitude.exact_limit(P0).radius)
     assert v["inside"] is True and "counterexample" not in v
