@@ -129,16 +129,8 @@ def solve_sos_ball(a: Array, c: Array, degree: int = 6, eps: float = 1e-7, solve
     InputError
         If ``degree`` is not an even number in 2..8, or the solver does not reach an optimal solution.
     """
-    if degree not in (2, 4, 6, 8):
-        raise InputError(f"SOS degree must be 2, 4, 6 or 8, got {degree!r}")
-    d = degree // 2
-    nv = a.shape[0]
-    half = monomials(nv, d)
-    full = monomials(nv, degree)
-    m = _gram_map(half, full)
-    lie = _lie_map(np.asarray(a, dtype=float), full)
-    cpow = _power_coeffs(np.asarray(c, dtype=float), degree, full)
-    npow = _norm_power_coeffs(nv, d, full)
+    half, full, m, lie, cpow = _sos_maps(a, c, degree)
+    npow = _norm_power_coeffs(a.shape[0], degree // 2, full)
     n = len(half)
     v = cp.Variable(len(full))
     gamma = cp.Variable()
@@ -155,6 +147,19 @@ def solve_sos_ball(a: Array, c: Array, degree: int = 6, eps: float = 1e-7, solve
         raise InputError(f"the degree-{degree} SOS programme has no solution (solver {used}: {status})")
     grams = tuple(0.5 * (np.asarray(q.value) + np.asarray(q.value).T) for q in qs)
     return SosSolution(degree, half, full, np.asarray(v.value), grams, float(gamma.value), eps, used, status)
+
+
+def _sos_maps(a: Array, c: Array, degree: int) -> tuple[list[Exponent], list[Exponent], Array, Array, Array]:
+    """The monomial bases and the linear maps shared by both SOS programmes (Gram, Lie derivative, (c.y)^d)."""
+    if degree not in (2, 4, 6, 8):
+        raise InputError(f"SOS degree must be 2, 4, 6 or 8, got {degree!r}")
+    nv = a.shape[0]
+    half = monomials(nv, degree // 2)
+    full = monomials(nv, degree)
+    m = _gram_map(half, full)
+    lie = _lie_map(np.asarray(a, dtype=float), full)
+    cpow = _power_coeffs(np.asarray(c, dtype=float), degree, full)
+    return half, full, m, lie, cpow
 
 
 def _moments(full: list[Exponent], half_widths: Array) -> Array:
@@ -175,15 +180,7 @@ def solve_sos_volume(
     ``{V <= 1}`` there; conditions 1 and 2 of the module docstring are kept. A second, small SDP then finds
     the smallest ``gamma`` (largest certified ball) for that ``V``.
     """
-    if degree not in (2, 4, 6, 8):
-        raise InputError(f"SOS degree must be 2, 4, 6 or 8, got {degree!r}")
-    d = degree // 2
-    nv = a.shape[0]
-    half = monomials(nv, d)
-    full = monomials(nv, degree)
-    m = _gram_map(half, full)
-    lie = _lie_map(np.asarray(a, dtype=float), full)
-    cpow = _power_coeffs(np.asarray(c, dtype=float), degree, full)
+    half, full, m, lie, cpow = _sos_maps(a, c, degree)
     mom = _moments(full, np.asarray(half_widths, dtype=float))
     mom = mom / np.max(np.abs(mom))  # scaling only: keeps the objective O(1) for the interior-point solver
     n = len(half)
@@ -202,7 +199,7 @@ def solve_sos_volume(
     vv = np.asarray(v.value)
     gamma = cp.Variable()
     q3 = cp.Variable((n, n), symmetric=True)
-    npow = _norm_power_coeffs(nv, d, full)
+    npow = _norm_power_coeffs(a.shape[0], degree // 2, full)
     _solve(cp.Problem(cp.Minimize(gamma), [m @ cp.vec(q3, order="F") == gamma * npow - vv, q3 >> eps * eye]), solver)
     if gamma.value is None or q3.value is None:
         raise InputError(f"no ball fits the degree-{degree} SOS volume set")

@@ -91,8 +91,10 @@ def test_thm2_feedforward_removes_the_circle_error(claims) -> None:
 
 
 def test_verdicts_follow_the_parameters() -> None:
-    """Gains with no overshoot in z'' make the ball of radius g admissible: Theorem 3 then holds, and the
-    verdict must say so (it is computed, not stored), while Theorem 4's 2g ball still fails."""
+    """The verdict is computed for the vehicle at hand, not stored. ||c^T exp(A t)|| = 1 at t = 0, so the exact
+    limit never exceeds g: gains with no overshoot in z'' put Theorem 3's radius g exactly on the limit, which
+    floating point cannot decide (unverified, with a reason, never a guess), while the 2g ball of Theorem 4
+    still fails."""
     from pvtol_sym.altitude import closed_loop, peak_output_gain, thrust_constraint
     from pvtol_sym.claims import verify_all
 
@@ -100,5 +102,6 @@ def test_verdicts_follow_the_parameters() -> None:
     c_vec, _ = thrust_constraint(p)
     assert peak_output_gain(closed_loop(p), c_vec).gain == pytest.approx(1.0, abs=1e-9)
     c = {x.id: x for x in verify_all(p)}
-    assert c["thm3"].status == "confirmed" and c["thm3"].counterexample is None
+    assert c["thm3"].status == "unverified" and "cannot decide" in c["thm3"].detail
+    assert c["thm3"].counterexample is None
     assert c["thm4"].status == "refuted"
