@@ -223,7 +223,8 @@ def _region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> l
     r82 = float(r82_expr.subs({ud: m * g, thd: 0}).subs({m: p.m, g: p.g}))
     singular_point = np.array([0.0, 0.0, -p.g, 0.0])
     ref4 = numeric.hover_reference(-1.0, 1.5)
-    s_sing = altitude.hover_initial_state(p, singular_point, x_d=-1.0, z_d=1.5)
+    # T^-1 leaves theta free at u = 0; take the level attitude: at rest at the set-point with no thrust.
+    s_sing = np.array([ref4[0], 0.0, ref4[1] + singular_point[0], 0.0, 0.0, 0.0, 0.0, 0.0])
     out.append(_eq_claim(
         eq82, "refuted" if np.linalg.norm(singular_point) < r82 else "confirmed",
         rf"\text{{at hover }} (u_d = m g, \theta_d = 0): \text{{radius}} = {r82:.6g} > "

@@ -77,7 +77,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
             raise InputError(f"unknown claim id {', '.join(missing)}; known: {', '.join(known)}")
         claims = [known[i] for i in args.claim]
     if args.json:
-        print(json.dumps(report_json(claims), indent=2, sort_keys=True))
+        print(json.dumps(report_json(claims), indent=2, sort_keys=True, allow_nan=False))
     else:
         print(summary_table(claims, brief=not args.full))
     return 0
@@ -144,7 +144,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         else:
             figures.plot_overview(p, res, Path(args.plot), title=f"{title}; {res.summary()}")
     if args.json:
-        print(json.dumps(summary, indent=2, sort_keys=True))
+        print(json.dumps(summary, indent=2, sort_keys=True, allow_nan=False))
         return 0
     print(title)
     print(res.summary())

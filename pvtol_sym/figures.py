@@ -327,7 +327,7 @@ def write_figures(p: Params, out: Path, scenarios: Sequence[str] = TRACKING_SCEN
     studies = {name: tracking_study(p, name) for name in scenarios}
     paths += plot_tracking(p, studies, folder)
     summary = simulation_summary(p, res, studies)
-    atomic_write_text(folder / "simulation_summary.json", json.dumps(summary, indent=2, sort_keys=True) + "\n")
+    atomic_write_text(folder / "simulation_summary.json", json.dumps(summary, indent=2, sort_keys=True, allow_nan=False) + "\n")
     s = summary["paper_scenario"]
     fails = [o["id"] for o in summary["section4_observations"] if not o["holds"]]
     return (

@@ -58,7 +58,7 @@ def atomic_write_text(path: Path, text: str) -> None:
 
 def write_json(path: Path, data: object) -> None:
     """Deterministic JSON: sorted keys, two-space indent, trailing newline."""
-    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
+    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=True, allow_nan=False) + "\n")
 
 
 def sha256_file(path: Path) -> str:

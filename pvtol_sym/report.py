@@ -146,7 +146,7 @@ def claims_markdown(claims: list[Claim]) -> str:
         out += [f"### {c.id}: {c.status}", "", f"*{c.where}* ({c.kind})", "", "Printed:", "",
                 f"$$\n{c.printed}\n$$", "", "Derived:", "", f"$$\n{c.derived}\n$$", "", c.detail, ""]
         if c.counterexample:
-            cx = json.dumps(c.counterexample, indent=2, sort_keys=True)
+            cx = json.dumps(c.counterexample, indent=2, sort_keys=True, allow_nan=False)
             out += ["Counterexample (replay with `pvtol-sym simulate --from-claim " + c.id + "`):", "",
                     "```json", cx, "```", ""]
     return "\n".join(out)
@@ -162,7 +162,7 @@ def write_claims(p: Params, out_dir: Path) -> str:
     claims = verify_all(p)
     atomic_write_text(Path(out_dir) / "claims.md", claims_markdown(claims))
     doc = report_json(claims)
-    atomic_write_text(Path(out_dir) / "claims.json", json.dumps(doc, indent=2, sort_keys=True) + "\n")
+    atomic_write_text(Path(out_dir) / "claims.json", json.dumps(doc, indent=2, sort_keys=True, allow_nan=False) + "\n")
     s = doc["summary"]
     return (f"claims.md, claims.json: {s['total']} claims, {s['refuted']} refuted, {s['corrected']} corrected, "  # type: ignore[index]
             f"{s['conditional']} conditional, {s['confirmed']} confirmed")  # type: ignore[index]

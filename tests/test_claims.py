@@ -105,3 +105,14 @@ def test_verdicts_follow_the_parameters() -> None:
     assert c["thm3"].status == "unverified" and "cannot decide" in c["thm3"].detail
     assert c["thm3"].counterexample is None
     assert c["thm4"].status == "refuted"
+
+
+def test_json_is_strict(claims) -> None:
+    """No NaN or infinity sneaks into the report (they are not JSON)."""
+    import json
+
+    text = json.dumps(report_json(list(claims.values())), allow_nan=False)
+    json.loads(text, parse_constant=lambda name: pytest.fail(f"non-JSON constant {name}"))
+    for c in claims.values():
+        if c.counterexample:
+            assert np.all(np.isfinite(c.counterexample["initial_state"])), c.id
