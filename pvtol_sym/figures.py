@@ -29,6 +29,7 @@ from pvtol_sym.params import Params
 from pvtol_sym.simulate import (
     SimResult,
     paper_section4_observations,
+    replay_counterexample,
     simulate,
     summarize,
     tracking_study,
@@ -306,6 +307,10 @@ def _clean(obj: Any) -> Any:
     return obj
 
 
+#: Claims whose counterexamples are drawn by ``pvtol-sym all`` (the others share these starts or start at u = 0).
+COUNTEREXAMPLE_FIGURES = ("thm3", "thm4", "eq87")
+
+
 def simulation_summary(
     p: Params, res: SimResult, studies: Mapping[str, Mapping[str, Any]]
 ) -> dict[str, Any]:
@@ -317,6 +322,20 @@ def simulation_summary(
     }
 
 
+def _counterexample_figures(p: Params, folder: Path) -> list[Path]:
+    """The thrust of each replayable counterexample of the claims report reaching zero."""
+    from pvtol_sym.claims import verify_all
+
+    paths = []
+    for c in verify_all(p):  # cached: the claims stage computed them already
+        cx = c.counterexample
+        if not cx or c.id not in COUNTEREXAMPLE_FIGURES:
+            continue
+        res = replay_counterexample(p, cx)
+        paths.append(plot_counterexample(p, {"id": c.id, **cx}, res, folder / f"counterexample_{c.id}.png"))
+    return paths
+
+
 def write_figures(p: Params, out: Path, scenarios: Sequence[str] = TRACKING_SCENARIOS) -> str:
     """Stage ``figures`` of ``pvtol-sym all``: everything under ``out/figures/``; returns a summary line."""
     folder = Path(out) / "figures"
@@ -326,8 +345,10 @@ def write_figures(p: Params, out: Path, scenarios: Sequence[str] = TRACKING_SCEN
     paths.append(plot_overview(p, res, folder / "overview.png"))
     studies = {name: tracking_study(p, name) for name in scenarios}
     paths += plot_tracking(p, studies, folder)
+    paths += _counterexample_figures(p, folder)
     summary = simulation_summary(p, res, studies)
-    atomic_write_text(folder / "simulation_summary.json", json.dumps(summary, indent=2, sort_keys=True, allow_nan=False) + "\n")
+    text = json.dumps(summary, indent=2, sort_keys=True, allow_nan=False) + "\n"
+    atomic_write_text(folder / "simulation_summary.json", text)
     s = summary["paper_scenario"]
     fails = [o["id"] for o in summary["section4_observations"] if not o["holds"]]
     return (
