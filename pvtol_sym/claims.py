@@ -367,6 +367,41 @@ def _translation_claim(p: Params) -> Claim:
     )
 
 
+def _reference_claim(p: Params) -> Claim:
+    """Conclusions: the size of the region depends on xi_d, which can be chosen to make it bigger."""
+    gain = altitude.exact_limit(p).peak.gain
+    accel = 2.0  # a reference climbing with constant z_d'' = 2 m/s^2 (cubic in t, so (55) holds)
+    radius = (p.g + accel) / gain  # z'' + g > 0 is e_3 > -(g + z_d'') in the error coordinates
+    e_dir, _ = altitude.worst_initial_error(p, 1.0)
+
+    def ref(t: float) -> Array:
+        r = np.zeros(10)
+        r[1], r[3], r[5] = 1.5 + 0.5 * accel * t * t, accel * t, accel
+        return r
+
+    outcome = {}
+    for scale in (0.99, 1.01):
+        xi0 = ref(0.0)[:8].copy()
+        xi0[1::2] += scale * radius * e_dir
+        res = simulate(p, numeric.flat_state_inverse(p, xi0), ref, 10.0, dt=0.01)
+        outcome[scale] = res.singular
+    paper = p.g + accel + p.g  # |u_d cos(theta_d)/m + g| with u_d cos(theta_d)/m = g + z_d''
+    ok = (not outcome[0.99]) and outcome[1.01] and radius > p.g / gain
+    return Claim(
+        "conc_reference", "statement", "conditional" if ok else "refuted",
+        r"\text{the region (82) depends on } \xi_d \text{ and can be made bigger by choosing it}",
+        rf"r^* = (u_d\cos\theta_d/m)/\sup_t\|c^T e^{{A_{{cl}}t}}\| = (g + \ddot z_d)/{gain:.6g}",
+        f"True once (82) is corrected: with constant reference acceleration z_d'' (a reference cubic in t, as (55) "
+        f"requires), u > 0 needs e_3 > -(g + z_d'') = -u_d cos(theta_d)/m, so the safe radius is "
+        f"(u_d cos(theta_d)/m) / {gain:.6g}, not |u_d cos(theta_d)/m + g|. For z_d'' = {accel:g} m/s^2 it is "
+        f"{radius:.6g} (hover: {p.g / gain:.6g}; the paper's formula would say {paper:.6g}). Checked in the nonlinear "
+        f"loop along z_d = 1.5 + {accel / 2:g} t^2 from the worst direction: at 0.99 of that radius the thrust "
+        f"{'reaches' if outcome[0.99] else 'stays away from'} zero, at 1.01 it "
+        f"{'reaches' if outcome[1.01] else 'does not reach'} zero. Condition: the reference obeys (55).",
+        where="Conclusions",
+    )
+
+
 def _cor1(eq19: Claim) -> Claim:
     d = derive()
     roots = d.singular_thrust
@@ -632,12 +667,13 @@ def _verify_cached(p: Params) -> tuple[Claim, ...]:
     claims["inc_xi6"] = _inconsistency(p, claims, holds)
     claims["eq80"] = _eq80_claim(p, eqs["eq80"], claims["thm3"])
     claims["sec3_translation"] = _translation_claim(p)
+    claims["conc_reference"] = _reference_claim(p)
     obs = _section4(p)
     for o in obs:
         claims[o.id] = o
     eq_ids = sorted((k for k in claims if k.startswith("eq")), key=equation_number)
     order = [*eq_ids, "cor1", "cor2", "thm1", "thm2", "thm3", "thm4", "inc_xi6", "sec3_translation",
-             *(o.id for o in obs)]
+             "conc_reference", *(o.id for o in obs)]
     return tuple(claims[k] for k in order)
 
 
