@@ -345,7 +345,7 @@ def _eq80_claim(p: Params, eq80: PrintedEquation, thm3: Claim) -> Claim:
     )
 
 
-def _translation_claim(p: Params) -> Claim:
+def _translation_claim(p: Params, thm3: Claim) -> Claim:
     """Section 3.4 and Conclusions: the translation dynamics stay globally asymptotically stable."""
     d = derive()
     r = d.readings["flat"]
@@ -354,7 +354,10 @@ def _translation_claim(p: Params) -> Claim:
     decoupled = not coupled
     poles = p.poles()["tra"]
     return Claim(
-        "sec3_translation", "statement", "conditional" if decoupled and np.all(poles.real < 0) else "refuted",
+        "sec3_translation", "statement",
+        # Whether u can reach 0 from the paper's region is thm3's computed verdict; decoupling and poles are here.
+        "refuted" if not (decoupled and np.all(poles.real < 0))
+        else ("conditional" if thm3.status == "refuted" else "confirmed"),
         r"\text{the singularity only affects the altitude; the translation stays globally asymptotically stable}",
         r"\dot e_{tra} = (A_{tra} - B_{tra} K_1) e_{tra} \text{ while } u \neq 0",
         f"The closed loop A - BK has no coupling between the x and z entries of xi (checked entry by entry: "
@@ -460,7 +463,8 @@ def _thm1(p: Params, comps: dict[str, Claim]) -> Claim:
     poles = np.concatenate([p.poles()["tra"], p.poles()["alt"]])
     stable = bool(np.all(poles.real < 0))
     lyap = comps["eq39"].status == "confirmed" and comps["eq40"].status == "confirmed"
-    status = "conditional" if stable and lyap else "refuted"
+    equilibrium_as_printed = comps["eq44"].status == "confirmed" and comps["eq43"].status == "confirmed"
+    status = "refuted" if not (stable and lyap) else ("confirmed" if equilibrium_as_printed else "conditional")
     return Claim(
         "thm1", "theorem", status,
         r"u_l = -K[\xi - \gamma_u] \text{ makes (25) locally asymptotically stable to } \xi^* \text{ (44)}",
@@ -666,7 +670,7 @@ def _verify_cached(p: Params) -> tuple[Claim, ...]:
     claims["thm2"] = _thm2(p)
     claims["inc_xi6"] = _inconsistency(p, claims, holds)
     claims["eq80"] = _eq80_claim(p, eqs["eq80"], claims["thm3"])
-    claims["sec3_translation"] = _translation_claim(p)
+    claims["sec3_translation"] = _translation_claim(p, claims["thm3"])
     claims["conc_reference"] = _reference_claim(p)
     obs = _section4(p)
     for o in obs:
