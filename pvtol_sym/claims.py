@@ -8,8 +8,6 @@ No verdict is typed in: each comes from a symbolic reduction, an exact rational 
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass
 from fractions import Fraction
 from functools import cache
 
@@ -17,13 +15,24 @@ import numpy as np
 import numpy.typing as npt
 import sympy as sp
 
-from pvtol_sym import altitude, numeric
+from pvtol_sym import exact, numeric
 from pvtol_sym.derivation import derive
 from pvtol_sym.equations import compare_equation, equal, latex
 from pvtol_sym.model import GAIN_SYMBOLS, STATE, J, g, m
 from pvtol_sym.paper import PrintedEquation, equation_number, printed_equations
 from pvtol_sym.params import PAPER_GAINS, Params
+from pvtol_sym.region_claims import eq80_claim, reference_claim, region_claims, translation_claim
 from pvtol_sym.simulate import simulate
+from pvtol_sym.verdicts import (
+    STATUSES,
+    Claim,
+    equation_claim,
+    format_poles,
+    printed_law,
+    replay_record,
+    report_json,
+    summary_table,
+)
 
 __all__ = [
     "STATUSES",
@@ -34,82 +43,7 @@ __all__ = [
     "verify_all",
 ]
 
-STATUSES = ("confirmed", "corrected", "conditional", "refuted", "unverified")
 Array = npt.NDArray[np.float64]
-Law = Callable[[Params, Array, Array], Array]
-
-
-@dataclass(frozen=True)
-class Claim:
-    """One verdict of the report (the JSON record of ``pvtol-sym verify --json``)."""
-
-    id: str
-    kind: str  # equation | corollary | theorem | consistency
-    status: str
-    printed: str
-    derived: str
-    detail: str
-    counterexample: dict[str, object] | None = None
-    where: str = ""
-
-    def as_json(self) -> dict[str, object]:
-        return {
-            "id": self.id, "kind": self.kind, "status": self.status, "printed": self.printed,
-            "derived": self.derived, "detail": self.detail, "counterexample": self.counterexample,
-        }
-
-
-# ---------------------------------------------------------------- printed control laws (for replays)
-
-
-def printed_law(name: str) -> Law:
-    """Control laws exactly as printed, to fly the paper's own equations.
-
-    ``"eq87"``: eq (87) with xi computed correctly in the reading where its gravity term is right (xi_6 =
-    z'' + g), so the only remaining difference is its printed E^-1. ``"eq87-flat"``: the same with xi as eq (23)
-    defines it. ``"eq24+eq87"``: eq (87) fed with the state of eq (24) as printed.
-    """
-    e6 = np.zeros(8)
-
-    def law(p: Params, s: Array, r: Array) -> Array:
-        x, dx, z, dz, th, dth, u, du = s
-        sn, cs = np.sin(th), np.cos(th)
-        e6[5] = p.g
-        if name == "eq87":
-            xi = numeric.flat_state(p, s) + e6
-        elif name == "eq87-flat":
-            xi = numeric.flat_state(p, s)
-        elif name == "eq24+eq87":
-            xi = np.array([x, z, dx, dz, u * sn / p.m, u * cs / p.m - p.g, -du * sn - u * dth * cs,
-                           (du * cs - u * dth * sn) / p.m])
-        else:
-            raise ValueError(f"unknown printed law {name!r}")
-        k = np.zeros((2, 8))
-        k[0, 0::2], k[1, 1::2] = p.k_tra, p.k_alt
-        mat = np.array([[-sn, cs], [p.J * cs / u, -p.J * sn / u]])
-        fm = np.array([[-2 * dth * cs, u * dth * sn], [-2 * dth * sn, -u * dth * cs]])
-        return np.asarray(mat @ (-p.m * k @ (xi - r[:8] - e6) - fm @ np.array([du, dth])), dtype=float)
-
-    return law
-
-
-def _control_name(law: str) -> Law | None:
-    return None if law == "corrected" else printed_law(law)
-
-
-def _counterexample(p: Params, s0: Array, ref: Array, t_final: float, law: str, what: str) -> dict[str, object]:
-    """Replay in the nonlinear closed loop and record what happened."""
-    res = simulate(p, s0, ref, t_final, dt=0.01, control=_control_name(law))
-    return {
-        "initial_state": [float(v) + 0.0 for v in s0],  # + 0.0 turns -0.0 into 0.0
-        "reference": [float(v) + 0.0 for v in ref],
-        "control": law,
-        "t_final": t_final,
-        "singularity_reached": bool(res.singular),
-        "t_fail": None if res.t_singular is None else round(float(res.t_singular), 9),
-        "u_min": float(np.min(res.states[:, 6])),
-        "what": what,
-    }
 
 
 # ---------------------------------------------------------------- exact helpers
@@ -142,52 +76,29 @@ def _exact_lyapunov(a: sp.Matrix) -> sp.Matrix:
     return p.subs(sol)
 
 
-def _exact_positive_definite(p: sp.Matrix) -> bool:
-    """LDL^T over the rationals: positive definite iff every pivot is positive."""
-    a = [[sp.Rational(p[i, j]) for j in range(p.shape[1])] for i in range(p.shape[0])]
-    n = len(a)
-    for k in range(n):
-        if a[k][k] <= 0:
-            return False
-        for i in range(k + 1, n):
-            f = a[i][k] / a[k][k]
-            for j in range(k, n):
-                a[i][j] -= f * a[k][j]
-    return True
-
-
 def _routh_hurwitz(gains: list[sp.Rational]) -> bool:
     k1, k2, k3, k4 = gains
     return bool(min(gains) > 0 and k4 * k3 > k2 and k2 * (k4 * k3 - k2) > k4**2 * k1)
 
 
-def _fmt_poles(poles: npt.NDArray[np.complex128]) -> str:
-    return ", ".join(f"{z.real:.6g}" if abs(z.imag) < 1e-12 else f"{z.real:.6g}{z.imag:+.6g}j" for z in poles)
-
-
 # ---------------------------------------------------------------- the claims
-
-
-def _eq_claim(c_eq: PrintedEquation, status: str, derived: str, detail: str,
-              cx: dict[str, object] | None = None) -> Claim:
-    return Claim(c_eq.id, "equation", status, c_eq.latex, derived, detail, cx, c_eq.where)
 
 
 def _lyapunov_claim(eq: PrintedEquation, gains: tuple[float, ...], channel: str) -> Claim:
     a = _exact_channel(gains)
     p = _exact_lyapunov(a)
-    ok = _exact_positive_definite(p)
+    ok = exact.is_positive_definite([[Fraction(str(v)) for v in row] for row in p.tolist()])
     residual = p * a + a.T * p + sp.eye(4)
-    exact = all(e == 0 for e in residual)
+    solved = all(e == 0 for e in residual)
     pf = np.array(p.evalf(12).tolist(), dtype=float)
     ev = np.linalg.eigvalsh(pf)
-    status = "confirmed" if ok and exact else "refuted"
+    status = "confirmed" if ok and solved else "refuted"
     detail = (
         f"for the {channel} gains {list(gains)} (taken exactly as binary floats) and Q = I, the Lyapunov equation "
-        f"has the exact rational solution P (residual exactly 0: {exact}); P positive definite by exact LDL^T: {ok}. "
+        f"has the exact rational solution P (residual exactly 0: {solved}); P positive definite by exact LDL^T: {ok}. "
         f"Eigenvalues of P: {', '.join(f'{v:.6g}' for v in ev)}."
     )
-    return _eq_claim(eq, status, "P = " + latex(sp.Matrix(pf.round(6))), detail)
+    return equation_claim(eq, status, "P = " + latex(sp.Matrix(pf.round(6))), detail)
 
 
 def _gains_claim(eq: PrintedEquation, p: Params) -> Claim:
@@ -203,206 +114,10 @@ def _gains_claim(eq: PrintedEquation, p: Params) -> Claim:
     detail = (
         f"K_i = [{', '.join(printed)}] on both channels; all K_ij > 0 as eq (38) requires: {min(ks) > 0}; "
         f"exact Routh-Hurwitz test on s^4 + {printed[3]} s^3 + {printed[2]} s^2 + {printed[1]} s + {printed[0]}: "
-        f"{'Hurwitz' if stable else 'NOT Hurwitz'}; poles {_fmt_poles(poles)}; slowest decay rate "
+        f"{'Hurwitz' if stable else 'NOT Hurwitz'}; poles {format_poles(poles)}; slowest decay rate "
         f"{-max(poles.real):.6g} 1/s. (These are the package defaults: {same}.)"
     )
-    return _eq_claim(eq, status, "closed-loop poles: " + _fmt_poles(poles), detail)
-
-
-def _region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> list[Claim]:
-    """eq82 (the set at t = 0), thm3/thm4 (invariance of the balls (76), (82)) against the exact limit, and eq76."""
-    c, b = altitude.thrust_constraint(p, 0.0)
-    lim = altitude.exact_limit(p)
-    exact_radius = lim.radius
-    instant_radius = b / float(np.linalg.norm(c))
-    out: list[Claim] = []
-
-    ud = sp.Symbol("ud", real=True)
-    thd = sp.Symbol("thd", real=True)
-    r82_expr = sp.parse_expr(str(eq82.extra["radius"]), local_dict={"ud": ud, "thd": thd, "m": m, "g": g})
-    r82 = float(r82_expr.subs({ud: m * g, thd: 0}).subs({m: p.m, g: p.g}))
-    singular_point = np.array([0.0, 0.0, -p.g, 0.0])
-    ref4 = numeric.hover_reference(-1.0, 1.5)
-    # T^-1 leaves theta free at u = 0; take the level attitude: at rest at the set-point with no thrust.
-    s_sing = np.array([ref4[0], 0.0, ref4[1] + singular_point[0], 0.0, 0.0, 0.0, 0.0, 0.0])
-    out.append(_eq_claim(
-        eq82, "refuted" if np.linalg.norm(singular_point) < r82 else "confirmed",
-        rf"\text{{at hover }} (u_d = m g, \theta_d = 0): \text{{radius}} = {r82:.6g} > "
-        rf"\text{{distance to }} u = 0 = {instant_radius:.6g}",
-        f"At the paper's own reference (hover, u_d = m g, theta_d = 0) the radius of (82) is |u_d cos(theta_d)/m + g| "
-        f"= {r82:.6g}, but the singular point e = (0, 0, -g, 0) (x'' = 0, z'' = -g, so u = 0) has norm "
-        f"{np.linalg.norm(singular_point):.6g} and lies inside Omega: the set contains the singularity itself. The "
-        f"error is eq (84): z_d'' = u_d cos(theta_d)/m - g, so Delta z'' = (u cos th - u_d cos th_d)/m and at u = 0 "
-        f"|Delta z''| = u_d cos(theta_d)/m = {p.g:g}, not {r82:.6g}.",
-        {"initial_state": [float(v) + 0.0 for v in s_sing], "reference": [float(v) for v in ref4], "t_fail": 0.0,
-         "control": "corrected", "singularity_reached": True, "what": "the state itself has u = 0"},
-    ))
-
-    r76 = p.g  # the printed radius of (76)
-    for thm, radius, ref, law_eq in (("thm3", r76, numeric.hover_reference(0.0, 0.0), "42"),
-                                     ("thm4", r82, ref4, "60")):
-        eqno = "76" if thm == "thm3" else "82"
-        limit = (
-            f"The largest ball of initial altitude errors from which z'' + g stays > 0 for all t (which guarantees "
-            f"u != 0, and is also necessary for it when the translation is at rest, as Omega allows) has radius "
-            f"g / sup_t ||c^T exp(A_cl t)|| = {b:g} / {lim.peak.gain:.9g} = {exact_radius:.9g}, certified within "
-            f"[{lim.radius_lower:.11g}, {lim.radius_upper:.11g}] (peak at t = {lim.peak.t:.6g} s; "
-            f"pvtol_sym.altitude.exact_limit); the claimed radius is {radius:.6g} "
-            f"({radius / exact_radius:.4g} x the limit)"
-            + (" at the paper's hover reference." if thm == "thm4" else ".")
-        )
-        verdict = altitude.paper_region_verdict(p, radius)
-        cx = None
-        refuted = False
-        if verdict["inside"] is False:
-            ce = verdict["counterexample"]
-            assert isinstance(ce, dict)
-            e0 = np.array(ce["e0"], dtype=float)
-            s0 = altitude.hover_initial_state(p, e0, x_d=float(ref[0]), z_d=float(ref[1]))
-            t_lin = ce["t_violation"]
-            cx = _counterexample(p, s0, ref, 25.0, "corrected",
-                                 f"initial altitude error {np.round(e0, 6).tolist()} (norm {ce['norm']:.6g} < "
-                                 f"{radius:.6g}), translation at rest, theta(0) = 0; the linear error dynamics reach "
-                                 f"z'' = -g at t = {t_lin:.6g} s")
-            refuted = bool(cx["singularity_reached"])
-            detail = (
-                f"{limit} Counterexample found by maximising the overshoot over the starts of norm {ce['norm']:.6g} "
-                f"that are upright with u(0) > 0 (pvtol_sym.altitude.paper_region_verdict); replayed in the "
-                f"nonlinear closed loop (control law {law_eq} in its corrected form): "
-                + (f"the thrust reaches the singularity at t = {cx['t_fail']} s (linear prediction {t_lin:.6g} s)."
-                   if refuted else "the thrust did not reach the singularity in 25 s.")
-                + " The proof's flaw is eq (80): a level set of V_alt bounds ||e(t)|| by sqrt(lambda_max/lambda_min)"
-                  " ||e_0||, not by ||e_0||, so the norm of the error can grow."
-            )
-            status = "refuted" if refuted else "unverified"
-        elif verdict["inside"] is True:
-            detail = f"{limit} Every trajectory from the claimed ball keeps the thrust positive for these gains."
-            status = "confirmed"
-        else:
-            detail = f"{limit} The claimed radius lies inside the certified bracket: floating point cannot decide."
-            status = "unverified"
-        out.append(Claim(
-            thm, "theorem", status,
-            rf"\text{{Theorem {3 if thm == 'thm3' else 4}: region (" + eqno + r") avoids } u = 0",
-            f"exact limit radius {exact_radius:.9g} vs claimed {radius:.6g}",
-            detail, cx if refuted else None, "Theorem 3" if thm == "thm3" else "Theorem 4",
-        ))
-    out.append(_eq76_claim(p, eq76, out[-2], instant_radius, exact_radius))
-    return out
-
-
-def _eq76_claim(p: Params, eq76: PrintedEquation, thm3: Claim, instant_radius: float,
-                exact_radius: float) -> Claim:
-    """(76) is Theorem 3's region: its verdict is Theorem 3's, plus what the set means at t = 0."""
-    # Literally, in the shifted coordinates (xi_alt,3 = z'' + g): xi_alt = 0 is x'' = 0, z'' = -g, so u = 0,
-    # and the hover equilibrium xi_alt = (0, 0, g, 0) has norm g, on the boundary, outside the open ball.
-    xi_zero_shifted = np.zeros(8)
-    xi_zero_shifted[5] -= p.g  # back to flat coordinates
-    u_at_zero = float(p.m * np.hypot(xi_zero_shifted[4], xi_zero_shifted[5] + p.g))  # T^-1's u
-    hover_norm = float(np.linalg.norm([0.0, 0.0, p.g, 0.0]))
-    at_t0 = p.g <= instant_radius
-    return _eq_claim(
-        eq76, thm3.status,
-        rf"\text{{largest admissible ball radius}} = {exact_radius:.9g}\ \text{{vs}}\ g = {p.g:g}",
-        f"(76) is the region Theorem 3 claims; its verdict is Theorem 3's ({thm3.status}): trajectories from inside "
-        f"it reach u = 0 (counterexample below, replayed in the nonlinear loop). Only as a condition at t = 0, in the "
-        f"error coordinates of eq (49), does it keep u != 0 (distance from the origin to z'' = -g: "
-        f"{instant_radius:.6g} {'>=' if at_t0 else '<'} g). Read literally with xi_alt of the shifted state "
-        f"(xi_alt,3 = z'' + g), Omega even contains the singular state xi_alt = 0 (u = {u_at_zero:g}) and leaves "
-        f"the hover equilibrium (norm {hover_norm:g} = g) outside.",
-        thm3.counterexample,
-    )
-
-
-def _eq80_claim(p: Params, eq80: PrintedEquation, thm3: Claim) -> Claim:
-    """(80)-(81) bound ||xi_alt(t)|| by ||xi_alt,0||; that needs sup_t ||exp(A_cl t)|| <= 1."""
-    import scipy.linalg as sla
-
-    a = altitude.closed_loop(p)
-    ts = np.linspace(0.0, 30.0, 3001)
-    norms = [float(np.linalg.norm(sla.expm(a * t), 2)) for t in ts]
-    i = int(np.argmax(norms))
-    pl = np.array(_exact_lyapunov(_exact_channel(p.k_alt)).evalf(15).tolist(), dtype=float)
-    ev = np.linalg.eigvalsh(pl)
-    cx = thm3.counterexample
-    e0 = None
-    if cx is not None:
-        s0 = np.array(cx["initial_state"], dtype=float)
-        e0 = numeric.flat_state(p, s0)[1::2] - np.array(cx["reference"], dtype=float)[1:8:2]
-    v0 = float(e0 @ pl @ e0) if e0 is not None else float("nan")
-    lam_bound = float(ev[-1] * e0 @ e0) if e0 is not None else float("nan")
-    grows = norms[i] > 1.0
-    return _eq_claim(
-        eq80, "refuted" if grows else "confirmed",
-        rf"\sup_t \|e^{{A_{{cl}} t}}\|_2 = {norms[i]:.6g}\ (t = {ts[i]:.4g}\,\mathrm{{s}})",
-        f"The first inequality holds (V_alt decreases, V_alt(0) <= lambda_max ||xi_0||^2); the second, "
-        f"lambda_max ||xi_0||^2 <= V(xi, t), cannot hold for all t since V -> 0 (for thm3's start: V(0) = {v0:.6g}, "
-        f"lambda_max ||xi_0||^2 = {lam_bound:.6g}). What (81) needs is ||xi_alt(t)|| <= ||xi_alt,0||, i.e. "
-        f"sup_t ||exp(A_cl t)||_2 <= 1; it is {norms[i]:.6g} at t = {ts[i]:.4g} s (grid of 3001 points on [0, 30] s), "
-        f"so the error norm can grow by that factor; the correct bound from the Lyapunov function is "
-        f"sqrt(lambda_max/lambda_min) = {np.sqrt(ev[-1] / ev[0]):.6g} (Q = I). Counterexample: thm3's.",
-        thm3.counterexample if grows else None,
-    )
-
-
-def _translation_claim(p: Params, thm3: Claim) -> Claim:
-    """Section 3.4 and Conclusions: the translation dynamics stay globally asymptotically stable."""
-    d = derive()
-    r = d.readings["flat"]
-    acl = r.A - r.B * d.K
-    coupled = [(i + 1, j + 1) for i in range(0, 8, 2) for j in range(1, 8, 2) if acl[i, j] != 0 or acl[j, i] != 0]
-    decoupled = not coupled
-    poles = p.poles()["tra"]
-    return Claim(
-        "sec3_translation", "statement",
-        # Whether u can reach 0 from the paper's region is thm3's computed verdict; decoupling and poles are here.
-        "refuted" if not (decoupled and np.all(poles.real < 0))
-        else ("conditional" if thm3.status == "refuted" else "confirmed"),
-        r"\text{the singularity only affects the altitude; the translation stays globally asymptotically stable}",
-        r"\dot e_{tra} = (A_{tra} - B_{tra} K_1) e_{tra} \text{ while } u \neq 0",
-        f"The closed loop A - BK has no coupling between the x and z entries of xi (checked entry by entry: "
-        f"{'none' if decoupled else coupled}), and the translation poles are {_fmt_poles(poles)}: the translation "
-        f"error obeys a Hurwitz linear system, but only while the feedback exists, i.e. u != 0 (det E = u/J), and "
-        f"the singular set {{u = 0}} = {{x'' = 0, z'' = -g}} involves the translation state. An altitude-only "
-        f"condition (z'' + g > 0 for all t) is sufficient for it; without one the run ends at u = 0 (thm3), where "
-        f"tau = J(...)/u is undefined. Global asymptotic stability of the translation holds only under that condition.",
-        where="Section 3.4, Conclusions",
-    )
-
-
-def _reference_claim(p: Params) -> Claim:
-    """Conclusions: the size of the region depends on xi_d, which can be chosen to make it bigger."""
-    gain = altitude.exact_limit(p).peak.gain
-    accel = 2.0  # a reference climbing with constant z_d'' = 2 m/s^2 (cubic in t, so (55) holds)
-    radius = (p.g + accel) / gain  # z'' + g > 0 is e_3 > -(g + z_d'') in the error coordinates
-    e_dir, _ = altitude.worst_initial_error(p, 1.0)
-
-    def ref(t: float) -> Array:
-        r = np.zeros(10)
-        r[1], r[3], r[5] = 1.5 + 0.5 * accel * t * t, accel * t, accel
-        return r
-
-    outcome = {}
-    for scale in (0.99, 1.01):
-        xi0 = ref(0.0)[:8].copy()
-        xi0[1::2] += scale * radius * e_dir
-        res = simulate(p, numeric.flat_state_inverse(p, xi0), ref, 10.0, dt=0.01)
-        outcome[scale] = res.singular
-    paper = p.g + accel + p.g  # |u_d cos(theta_d)/m + g| with u_d cos(theta_d)/m = g + z_d''
-    ok = (not outcome[0.99]) and outcome[1.01] and radius > p.g / gain
-    return Claim(
-        "conc_reference", "statement", "conditional" if ok else "refuted",
-        r"\text{the region (82) depends on } \xi_d \text{ and can be made bigger by choosing it}",
-        rf"r^* = (u_d\cos\theta_d/m)/\sup_t\|c^T e^{{A_{{cl}}t}}\| = (g + \ddot z_d)/{gain:.6g}",
-        f"True once (82) is corrected: with constant reference acceleration z_d'' (a reference cubic in t, as (55) "
-        f"requires), u > 0 needs e_3 > -(g + z_d'') = -u_d cos(theta_d)/m, so the safe radius is "
-        f"(u_d cos(theta_d)/m) / {gain:.6g}, not |u_d cos(theta_d)/m + g|. For z_d'' = {accel:g} m/s^2 it is "
-        f"{radius:.6g} (hover: {p.g / gain:.6g}; the paper's formula would say {paper:.6g}). Checked in the nonlinear "
-        f"loop along z_d = 1.5 + {accel / 2:g} t^2 from the worst direction: at 0.99 of that radius the thrust "
-        f"{'reaches' if outcome[0.99] else 'stays away from'} zero, at 1.01 it "
-        f"{'reaches' if outcome[1.01] else 'does not reach'} zero. Condition: the reference obeys (55).",
-        where="Conclusions",
-    )
+    return equation_claim(eq, status, "closed-loop poles: " + format_poles(poles), detail)
 
 
 def _cor1(eq19: Claim) -> Claim:
@@ -469,7 +184,7 @@ def _thm1(p: Params, comps: dict[str, Claim]) -> Claim:
         "thm1", "theorem", status,
         r"u_l = -K[\xi - \gamma_u] \text{ makes (25) locally asymptotically stable to } \xi^* \text{ (44)}",
         rf"\xi^* = {latex(r.xi_star.T)}^T \text{{ with }} \gamma_u = {latex(r.gamma_u.T)}^T",
-        f"A - BK is Hurwitz for the gains (poles {_fmt_poles(poles)}) and the Lyapunov equations (39)-(40) have "
+        f"A - BK is Hurwitz for the gains (poles {format_poles(poles)}) and the Lyapunov equations (39)-(40) have "
         f"positive definite solutions (exact), so the linear loop is globally exponentially stable. The "
         f"equilibrium is (44) only with gamma_u = [0_5; g; 0_2] (the vector that (45) and (47) actually use) and "
         f"xi_6 read as z'' + g (see inc_xi6). With gamma_u as printed in (43) (g in entry 4), solving (45) puts "
@@ -562,7 +277,7 @@ def _eq87_diagnosis(p: Params, e: PrintedEquation, detail: str) -> tuple[str, di
     printed_m = sp.parse_expr(matrix, local_dict={"th": STATE[4], "u": STATE[6], "J": J})
     wrong = [f"({i + 1},{j + 1}): printed {printed_m[i, j]}, E^-1 {d.Einv[i, j]}"
              for i in range(2) for j in range(2) if not equal(printed_m[i, j], d.Einv[i, j])[0]]
-    cx = _counterexample(p, numeric.hover_state(p), numeric.hover_reference(-1.0, 1.5), 25.0, "eq87",
+    cx = replay_record(p, numeric.hover_state(p), numeric.hover_reference(-1.0, 1.5), 25.0, "eq87",
                          "the paper's Section 4 scenario flown with the printed law (87)")
     flat = simulate(p, numeric.hover_state(p), numeric.hover_reference(-1.0, 1.5), 100.0, dt=0.05,
                     control=printed_law("eq87-flat"))
@@ -658,20 +373,20 @@ def _verify_cached(p: Params) -> tuple[Claim, ...]:
             detail += _eq43_hint()
         elif e.id == "eq45":
             detail += _eq45_last_member(p)
-        claims[e.id] = _eq_claim(e, c.status, c.derived_latex, detail, cx)
+        claims[e.id] = equation_claim(e, c.status, c.derived_latex, detail, cx)
     claims["eq39"] = _lyapunov_claim(eqs["eq39"], p.k_alt, "altitude")
     claims["eq40"] = _lyapunov_claim(eqs["eq40"], p.k_tra, "translation")
     claims["eq88"] = _gains_claim(eqs["eq88"], p)
-    for rc in _region_claims(p, eqs["eq76"], eqs["eq82"]):
+    for rc in region_claims(p, eqs["eq76"], eqs["eq82"]):
         claims[rc.id] = rc
     claims["cor1"] = _cor1(claims["eq19"])
     claims["cor2"] = _cor2(claims["eq24"])
     claims["thm1"] = _thm1(p, claims)
     claims["thm2"] = _thm2(p)
     claims["inc_xi6"] = _inconsistency(p, claims, holds)
-    claims["eq80"] = _eq80_claim(p, eqs["eq80"], claims["thm3"])
-    claims["sec3_translation"] = _translation_claim(p, claims["thm3"])
-    claims["conc_reference"] = _reference_claim(p)
+    claims["eq80"] = eq80_claim(p, eqs["eq80"], claims["thm3"])
+    claims["sec3_translation"] = translation_claim(p, claims["thm3"])
+    claims["conc_reference"] = reference_claim(p)
     obs = _section4(p)
     for o in obs:
         claims[o.id] = o
@@ -684,32 +399,5 @@ def _verify_cached(p: Params) -> tuple[Claim, ...]:
 def verify_all(p: Params | None = None) -> list[Claim]:
     """Every claim, in report order: equations by number, corollaries, theorems, consistency."""
     return list(_verify_cached(p or Params()))
-
-
-def report_json(claims: list[Claim]) -> dict[str, object]:
-    """The ``--json`` document: ``{"claims": [...], "summary": {...}}``."""
-    counts = {s: sum(c.status == s for c in claims) for s in STATUSES}
-    return {
-        "claims": [c.as_json() for c in claims],
-        "summary": {"total": len(claims), **counts,
-                    "not_confirmed": [c.id for c in claims if c.status != "confirmed"]},
-    }
-
-
-def summary_table(claims: list[Claim], brief: bool = True) -> str:
-    """A fixed-width table for the terminal."""
-    w = max(len(c.id) for c in claims) + 2
-    lines = [f"{'id':<{w}}{'kind':<13}{'status':<13}detail", "-" * 100]
-    for c in claims:
-        text = c.detail if not brief else (c.detail[:72] + "..." if len(c.detail) > 75 else c.detail)
-        lines.append(f"{c.id:<{w}}{c.kind:<13}{c.status:<13}{text}")
-        if not brief:
-            lines.append(f"{'':<{w + 26}}printed: {c.printed}")
-            lines.append(f"{'':<{w + 26}}derived: {c.derived}")
-    counts = {s: sum(c.status == s for c in claims) for s in STATUSES}
-    lines.append("-" * 100)
-    lines.append(f"{len(claims)} claims: " + ", ".join(f"{n} {s}" for s, n in counts.items()))
-    return "\n".join(lines)
-
 
 
