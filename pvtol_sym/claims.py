@@ -16,8 +16,8 @@ import numpy.typing as npt
 import sympy as sp
 
 from pvtol_sym import exact, numeric
-from pvtol_sym.derivation import derive
-from pvtol_sym.equations import compare_equation, equal, latex
+from pvtol_sym.derivation import derive, equilibrium
+from pvtol_sym.equations import compare_equation, equal, latex, parse_printed
 from pvtol_sym.model import GAIN_SYMBOLS, STATE, J, g, m
 from pvtol_sym.paper import PrintedEquation, equation_number, printed_equations
 from pvtol_sym.params import PAPER_GAINS, Params
@@ -49,13 +49,9 @@ Array = npt.NDArray[np.float64]
 # ---------------------------------------------------------------- exact helpers
 
 
-def _exact(v: float) -> sp.Rational:
-    f = Fraction(v)  # the binary value of the float, exactly
-    return sp.Rational(f.numerator, f.denominator)
-
-
 def _exact_channel(gains: tuple[float, ...] | list[str]) -> sp.Matrix:
-    ks = [sp.Rational(k) if isinstance(k, str) else _exact(k) for k in gains]
+    ks = [sp.Rational(k) if isinstance(k, str) else sp.Rational(*exact.frac_from_float(k).as_integer_ratio())
+          for k in gains]
     a = sp.zeros(4, 4)
     for i in range(3):
         a[i, i + 1] = 1
@@ -168,11 +164,8 @@ def _cor2(eq24: Claim) -> Claim:
 def _thm1(p: Params, comps: dict[str, Claim]) -> Claim:
     d = derive()
     r = d.readings["shifted"]
-    q = sp.Matrix(sp.symbols("q0:8"))
     gamma_u_printed = sp.Matrix([0, 0, 0, g, 0, 0, 0, 0])
-    eqs = (r.A - r.B * d.K) * q + r.B * d.K * gamma_u_printed + r.gamma
-    sol = sp.solve(list(eqs), list(q), dict=True)[0]
-    offset = sp.simplify(sol[q[1]])
+    offset = sp.factor(equilibrium(r.A, r.B, d.K, r.gamma, gamma_u_printed)[1])
     vals = {GAIN_SYMBOLS[f"K{i + 1}2"]: v for i, v in enumerate(p.k_alt)} | {g: p.g}
     offset_num = float(offset.subs(vals))
     poles = np.concatenate([p.poles()["tra"], p.poles()["alt"]])
@@ -274,7 +267,7 @@ def _eq87_diagnosis(p: Params, e: PrintedEquation, detail: str) -> tuple[str, di
     assert e.printed is not None and matrix in e.printed, "eq87: `matrix` must be a part of `printed`"
     fixed = compare_equation(dataclasses.replace(e, printed=e.printed.replace(matrix, "Einv")))
     d = derive()
-    printed_m = sp.parse_expr(matrix, local_dict={"th": STATE[4], "u": STATE[6], "J": J})
+    printed_m = parse_printed(matrix)
     wrong = [f"({i + 1},{j + 1}): printed {printed_m[i, j]}, E^-1 {d.Einv[i, j]}"
              for i in range(2) for j in range(2) if not equal(printed_m[i, j], d.Einv[i, j])[0]]
     cx = replay_record(p, numeric.hover_state(p), numeric.hover_reference(-1.0, 1.5), 25.0, "eq87",
@@ -302,12 +295,9 @@ def _eq87_diagnosis(p: Params, e: PrintedEquation, detail: str) -> tuple[str, di
 
 def _eq85_inherited(e85: PrintedEquation, e84: PrintedEquation) -> str:
     """Is (85) what (84) as printed gives at u = 0? Then its error is inherited, not new."""
-    from pvtol_sym.equations import _namespace  # the parser namespace of the transcription
-
-    ns = _namespace("flat", {})
     assert e84.printed is not None and e85.printed is not None
-    p84 = sp.parse_expr(e84.printed, local_dict=ns).subs(STATE[6], 0)
-    p85 = sp.parse_expr(e85.printed, local_dict=ns)
+    p84 = parse_printed(e84.printed).subs(STATE[6], 0)
+    p85 = parse_printed(e85.printed)
     same, _ = equal(sp.Abs(p84), p85)
     return (" (85) is |(84) as printed| at u = 0, so its error is inherited from (84)'s extra -g."
             if same else " (85) does not even follow from (84) as printed.")

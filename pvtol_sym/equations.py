@@ -32,6 +32,7 @@ __all__ = [
     "derived_quantities",
     "equal",
     "latex",
+    "parse_printed",
 ]
 
 x, x1, z, z1, th, th1, u, u1 = STATE
@@ -165,6 +166,12 @@ class Comparison:
     derived_latex: str
     detail: str
     holds_as_printed_in: tuple[str, ...] = ()  # the readings of xi in which it holds with no change
+
+
+def parse_printed(text: str, reading: str = "flat") -> sp.Expr | sp.MatrixBase:
+    """Parse a transcribed expression (SymPy syntax of ``paper_equations.toml``) with the names' derived
+    meanings in ``reading``; defined names (E, gamma_u, ...) take their derived values."""
+    return _parse(text, _namespace(reading, {}))
 
 
 def _parse(text: str, ns: dict[str, object]) -> sp.Expr | sp.MatrixBase:
