@@ -12,10 +12,10 @@ import time
 
 import numpy as np
 
-from pvtol_sym import numeric
-from pvtol_sym.batch import simulate_batch
-from pvtol_sym.params import Params
-from pvtol_sym.simulate import simulate
+from pvtol_sym.core.params import Params
+from pvtol_sym.dynamics import numeric
+from pvtol_sym.sim.batch import simulate_batch
+from pvtol_sym.sim.simulate import simulate
 
 
 def _starts(p: Params, n: int, seed: int = 0) -> np.ndarray:

@@ -12,8 +12,9 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from pvtol_sym import altitude, certificates, regions, sos
-from pvtol_sym.params import Params
+from pvtol_sym.core.params import Params
+from pvtol_sym.regions import analysis, certificates, linear, sdp, sos
+from pvtol_sym.verify import paper_regions
 
 
 def _best(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
@@ -31,18 +32,18 @@ def main() -> None:
     ap.add_argument("--samples", type=int, default=100000, help="Monte Carlo samples for the volume ratios")
     args = ap.parse_args()
     p = Params()
-    a = altitude.closed_loop(p)
-    c, _ = altitude.thrust_constraint(p)
+    a = linear.closed_loop(p)
+    c, _ = linear.thrust_constraint(p)
     rows: list[tuple[str, float, str]] = []
 
-    t, _ = _best(lambda: altitude.derive_thrust_constraint.__wrapped__(p, 0.0), args.repeat)
+    t, _ = _best(lambda: linear.derive_thrust_constraint.__wrapped__(p, 0.0), args.repeat)
     rows.append(("constraint derivation (SymPy)", t, ""))
-    t, lim = _best(lambda: altitude.exact_limit.__wrapped__(p, 0.0), args.repeat)
+    t, lim = _best(lambda: linear.exact_limit.__wrapped__(p, 0.0), args.repeat)
     width = lim.radius_upper - lim.radius_lower
     rows.append(("exact limit (rigorous bracket)", t, f"r* = {lim.radius:.9f}, width {width:.1e}"))
 
     for obj in ("ball", "volume", "direction"):
-        t, (pm, used) = _best(lambda o=obj: regions.sdp_quadratic(p, o, direction=(0, 1, 0, 0)), args.repeat)
+        t, (pm, used) = _best(lambda o=obj: sdp.sdp_quadratic(p, o, direction=(0, 1, 0, 0)), args.repeat)
         rows.append((f"solve quadratic SDP '{obj}'", t, used))
         tb, cert = _best(lambda pm=pm, o=obj: certificates.build_quadratic(p, pm, 0.0, f"sdp-{o}"), args.repeat)
         rows.append((f"  round to rationals ({obj})", tb, ""))
@@ -59,7 +60,7 @@ def main() -> None:
         ratio = certificates.certified_radius(cert) / lim.radius
         rows.append((f"  exact check (deg {deg})", tv, f"verified={res.verified}, r = {ratio:.6f} r*"))
 
-    box = regions.volume_box(p, 0.0, lim.radius) / altitude.thrust_constraint(p)[1]
+    box = analysis.volume_box(p, 0.0, lim.radius) / linear.thrust_constraint(p)[1]
     for deg in (4, 6):
         t, sol = _best(lambda d=deg: sos.solve_sos_volume(a, c, box, d), args.repeat)
         rows.append((f"solve SOS volume degree {deg} (2 SDPs)", t, sol.solver))
@@ -68,11 +69,11 @@ def main() -> None:
         ratio = certificates.certified_radius(cert) / lim.radius
         rows.append((f"  exact check (volume, deg {deg})", tv, f"verified={res.verified}, r = {ratio:.6f} r*"))
 
-    t, rep = _best(lambda: regions.analyse(p, volume_samples=0, verdicts=False), 1)
+    t, rep = _best(lambda: analysis.analyse(p, volume_samples=0), 1)
     rows.append(("analyse (all certificates, no volume)", t, ""))
-    t, _ = _best(lambda: regions.volume_ratios(rep, args.samples), 1)
+    t, _ = _best(lambda: analysis.volume_ratios(rep, args.samples), 1)
     rows.append((f"volume ratios, {args.samples} samples", t, ""))
-    t, _ = _best(lambda: [altitude.paper_region_verdict(p, r, replay=True) for r in (p.g, 2 * p.g)], 1)
+    t, _ = _best(lambda: [paper_regions.paper_region_verdict(p, r, replay=True) for r in (p.g, 2 * p.g)], 1)
     rows.append(("paper verdicts (76), (82) + nonlinear replay", t, ""))
 
     col = max(len(r[0]) for r in rows)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from pvtol_sym.cli import main
+from pvtol_sym.cli.main import main
 
 if __name__ == "__main__":
     sys.exit(main(["all", *sys.argv[1:]]))

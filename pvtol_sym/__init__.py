@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from pvtol_sym.errors import InputError
-from pvtol_sym.params import PAPER_GAINS, Params
+from pvtol_sym.core.errors import InputError
+from pvtol_sym.core.params import PAPER_GAINS, Params
 
 __all__ = ["PAPER_GAINS", "InputError", "Params", "__version__"]
 

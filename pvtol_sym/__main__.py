@@ -2,6 +2,6 @@
 
 import sys
 
-from pvtol_sym.cli import main
+from pvtol_sym.cli.main import main
 
 sys.exit(main())

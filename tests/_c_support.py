@@ -22,8 +22,8 @@ import numpy as np
 import numpy.typing as npt
 import sympy as sp
 
-from pvtol_sym import codegen
-from pvtol_sym.params import Params
+from pvtol_sym.codegen import library as codegen
+from pvtol_sym.core.params import Params
 
 Array = npt.NDArray[np.float64]
 
@@ -214,8 +214,8 @@ def split_params(params: Array) -> tuple[Array, ...]:
 
 def numpy_reference(samples: Samples, state: Array | None = None, ref: Array | None = None,
                     inp: Array | None = None) -> dict[str, Array]:
-    """pvtol_sym.numeric per vehicle (it takes one Params at a time)."""
-    from pvtol_sym import numeric
+    """pvtol_sym.dynamics.numeric per vehicle (it takes one Params at a time)."""
+    from pvtol_sym.dynamics import numeric
 
     s = samples.state if state is None else state
     r = samples.ref if ref is None else ref
@@ -330,13 +330,13 @@ def scaled_error(c: Array, r: Array, scale: Array) -> Array:
 
 
 def derivation_reference(params: Array, state: Array, ref: Array, inp: Array) -> dict[str, Array]:
-    """The lead's SymPy derivation (:func:`pvtol_sym.derivation.derive`) lambdified to numpy.
+    """The lead's SymPy derivation (:func:`pvtol_sym.symbolic.derivation.derive`) lambdified to numpy.
 
     Controller: the linearising feedback (20) with ``u_l = q_d'''' - K (T - xi_d)`` (the flat reading, with
     the fourth-derivative feed-forward the C API takes); T of eq (24); the extended vector field.
     """
-    from pvtol_sym.derivation import derive
-    from pvtol_sym.model import GAIN_SYMBOLS, INPUTS, LINEAR_INPUTS, STATE, J, g, m, th2, vector_field
+    from pvtol_sym.symbolic.derivation import derive
+    from pvtol_sym.symbolic.model import GAIN_SYMBOLS, INPUTS, LINEAR_INPUTS, STATE, J, g, m, th2, vector_field
 
     d = derive()
     err = d.T - d.ref

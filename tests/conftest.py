@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pvtol_sym.params import Params
+from pvtol_sym.core.params import Params
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -27,7 +27,7 @@ def rng() -> np.random.Generator:
 
 @pytest.fixture(scope="session")
 def claims(paper_params: Params):
-    from pvtol_sym.claims import verify_all
+    from pvtol_sym.verify.claims import verify_all
 
     return {c.id: c for c in verify_all(paper_params)}
 

@@ -6,12 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pvtol_sym import numeric
-from pvtol_sym.batch import closed_loop_rhs, simulate_batch
-from pvtol_sym.errors import InputError
-from pvtol_sym.params import Params
-from pvtol_sym.simulate import simulate
-from pvtol_sym.trajectories import Circle
+from pvtol_sym.core.errors import InputError
+from pvtol_sym.core.params import Params
+from pvtol_sym.dynamics import numeric
+from pvtol_sym.sim.batch import closed_loop_rhs, simulate_batch
+from pvtol_sym.sim.simulate import simulate
+from pvtol_sym.sim.trajectories import Circle
 
 P = Params()
 # RK4 with dt = 0.01 s against DOP853 at 1e-10: measured differences ~5e-11 in the final state (25 s, paper

@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pvtol_sym import bench, codegen
-from pvtol_sym.cli import main
-from pvtol_sym.params import Params
+from pvtol_sym.cli.main import main
+from pvtol_sym.codegen import bench
+from pvtol_sym.codegen import library as codegen
+from pvtol_sym.core.params import Params
 
 from . import _c_support as cs
 

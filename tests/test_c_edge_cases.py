@@ -15,8 +15,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pvtol_sym import codegen, numeric
-from pvtol_sym.params import Params
+from pvtol_sym.codegen import library as codegen
+from pvtol_sym.core.params import Params
+from pvtol_sym.dynamics import numeric
 
 from . import _c_support as cs
 

@@ -1,7 +1,7 @@
 """The C-only closed-loop example (examples/c_closed_loop): build with its Makefile, run, compare with Python.
 
 Both integrate the same ODE (dynamics under the controller evaluated continuously): the C program with
-fixed-step RK4, :func:`pvtol_sym.simulate.simulate` with DOP853 at rtol = atol = 1e-10. At dt = 1e-3 the
+fixed-step RK4, :func:`pvtol_sym.sim.simulate.simulate` with DOP853 at rtol = atol = 1e-10. At dt = 1e-3 the
 RK4 truncation error of the final state is ~1e-13 (measured against DOP853 at 1e-13), so the difference is
 DOP853's own global error at 1e-10, measured at 5.4e-11; the tolerance 1e-9 leaves a 20x margin.
 """
@@ -15,9 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pvtol_sym import codegen, numeric
-from pvtol_sym.params import Params
-from pvtol_sym.simulate import simulate
+from pvtol_sym.codegen import library as codegen
+from pvtol_sym.core.params import Params
+from pvtol_sym.dynamics import numeric
+from pvtol_sym.sim.simulate import simulate
 
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "c_closed_loop"
 NAMES = ["x", "x'", "z", "z'", "theta", "theta'", "u", "u'"]

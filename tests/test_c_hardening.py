@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pvtol_sym import codegen
-from pvtol_sym.params import Params
+from pvtol_sym.codegen import library as codegen
+from pvtol_sym.core.params import Params
 
 from . import _c_support as cs
 

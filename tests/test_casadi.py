@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from pvtol_sym import casadi_model as cm
-from pvtol_sym import numeric
-from pvtol_sym.derivation import derive
-from pvtol_sym.model import GAIN_SYMBOLS, STATE, J, g, m
-from pvtol_sym.params import Params
+from pvtol_sym.core.params import Params
+from pvtol_sym.dynamics import casadi_model as cm
+from pvtol_sym.dynamics import numeric
+from pvtol_sym.symbolic.derivation import derive
+from pvtol_sym.symbolic.model import GAIN_SYMBOLS, STATE, J, g, m
 
 from .conftest import random_states
 

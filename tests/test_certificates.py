@@ -13,10 +13,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pvtol_sym import altitude, certificates, exact, sos
-from pvtol_sym.cli import main
-from pvtol_sym.params import Params
-from pvtol_sym.regions import lyapunov_p, sdp_quadratic
+from pvtol_sym.cli.main import main
+from pvtol_sym.core import exact
+from pvtol_sym.core.params import Params
+from pvtol_sym.regions import certificates, linear, sos
+from pvtol_sym.regions.sdp import lyapunov_p, sdp_quadratic
 
 P0 = Params()
 
@@ -29,8 +30,8 @@ def quad_cert() -> dict[str, Any]:
 
 @pytest.fixture(scope="module")
 def sos_cert() -> dict[str, Any]:
-    a = altitude.closed_loop(P0)
-    c, _ = altitude.thrust_constraint(P0)
+    a = linear.closed_loop(P0)
+    c, _ = linear.thrust_constraint(P0)
     return certificates.build_sos(P0, sos.solve_sos_ball(a, c, 4), 0.0)
 
 
@@ -296,5 +297,5 @@ def test_certified_ball_never_exceeds_the_exact_limit(gains: tuple[float, float,
     cert = certificates.build_quadratic(p, pm, u_min, "sdp-ball")
     res = certificates.verify(cert)
     assert res.verified, res.failed
-    lim = altitude.exact_limit(p, u_min)
+    lim = linear.exact_limit(p, u_min)
     assert certificates.quadratic_ball_radius(cert) <= lim.radius_upper

@@ -7,12 +7,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pvtol_sym import numeric
-from pvtol_sym.claims import STATUSES, printed_law, report_json
-from pvtol_sym.equations import compare_equation
-from pvtol_sym.paper import printed_equations
-from pvtol_sym.params import Params
-from pvtol_sym.simulate import simulate
+from pvtol_sym.core.params import Params
+from pvtol_sym.dynamics import numeric
+from pvtol_sym.sim.simulate import simulate
+from pvtol_sym.symbolic.equations import compare_equation
+from pvtol_sym.symbolic.paper import printed_equations
+from pvtol_sym.verify.claims import STATUSES, printed_law, report_json
 
 REQUIRED = [f"eq{n}" for n in (*range(9, 29), 42, 43, 44, 45, 46, 47, *range(54, 62), 76, 82, 87, 88)]
 REQUIRED += ["cor1", "cor2", "thm1", "thm2", "thm3", "thm4"]
@@ -95,8 +95,8 @@ def test_verdicts_follow_the_parameters() -> None:
     limit never exceeds g: gains with no overshoot in z'' put Theorem 3's radius g exactly on the limit, which
     floating point cannot decide (unverified, with a reason, never a guess), while the 2g ball of Theorem 4
     still fails."""
-    from pvtol_sym.altitude import closed_loop, peak_output_gain, thrust_constraint
-    from pvtol_sym.claims import verify_all
+    from pvtol_sym.regions.linear import closed_loop, peak_output_gain, thrust_constraint
+    from pvtol_sym.verify.claims import verify_all
 
     p = Params(k_alt=(0.5, 2.5, 3.0, 2.5))
     c_vec, _ = thrust_constraint(p)

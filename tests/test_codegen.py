@@ -18,8 +18,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from pvtol_sym import casadi_model, codegen
-from pvtol_sym.params import Params
+from pvtol_sym.codegen import library as codegen
+from pvtol_sym.core.params import Params
+from pvtol_sym.dynamics import casadi_model
 
 from . import _c_support as cs
 
@@ -205,10 +206,10 @@ def test_equal_to_independent_sympy_derivation(c_results: dict[str, np.ndarray],
 
 def test_equal_to_the_package_derivation(c_results: dict[str, np.ndarray], samples: cs.Samples,
                                         scales: dict[str, np.ndarray]) -> None:
-    # pvtol_sym.derivation: eqs (4)-(6) differentiated, (20) solved, T of (24); lambdified to numpy.
+    # pvtol_sym.symbolic.derivation: eqs (4)-(6) differentiated, (20) solved, T of (24); lambdified to numpy.
     ref = cs.derivation_reference(samples.params, samples.state, samples.ref, samples.inp)
     for k in KEYS:
-        _check(c_results[k], ref[k], scales[k], TOL_DOUBLE, f"C vs pvtol_sym.derivation ({k})")
+        _check(c_results[k], ref[k], scales[k], TOL_DOUBLE, f"C vs pvtol_sym.symbolic.derivation ({k})")
 
 
 def test_equal_to_casadi_function(c_results: dict[str, np.ndarray], samples: cs.Samples,
@@ -261,7 +262,7 @@ def test_error_against_exact_arithmetic(c_results: dict[str, np.ndarray], sample
 
 def test_stage_in_the_pipeline(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     # The "c" stage inside generate.regenerate, run alone (the other stages belong to other modules).
-    from pvtol_sym import generate
+    from pvtol_sym.outputs import generate
 
     monkeypatch.setattr(generate, "stages", lambda: [generate.Stage("c", codegen.run_stage)])
     out = tmp_path / "generated"

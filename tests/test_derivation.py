@@ -1,6 +1,6 @@
 """Each derived equation against an independent numeric evaluation.
 
-The independent side is plain numpy: the vector field of eqs (4)-(6) and the map of ``pvtol_sym.numeric``,
+The independent side is plain numpy: the vector field of eqs (4)-(6) and the map of ``pvtol_sym.dynamics.numeric``,
 differentiated along the flow by central differences (Lie derivative, O(h^2) truncation with h = 1e-6:
 relative tolerance 1e-6). Closed forms are compared at 1e-12 relative with an absolute floor of 1e-12 times the
 largest magnitude in the batch (the entries mix quantities of very different size).
@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from pvtol_sym import numeric
-from pvtol_sym.derivation import derive
-from pvtol_sym.model import GAIN_SYMBOLS, INPUTS, LINEAR_INPUTS, REF_SYMBOLS, STATE, J, g, m
-from pvtol_sym.params import Params
+from pvtol_sym.core.params import Params
+from pvtol_sym.dynamics import numeric
+from pvtol_sym.symbolic.derivation import derive
+from pvtol_sym.symbolic.model import GAIN_SYMBOLS, INPUTS, LINEAR_INPUTS, REF_SYMBOLS, STATE, J, g, m
 
 from .conftest import random_states
 

@@ -7,10 +7,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pvtol_sym import numeric
-from pvtol_sym.figures import PAPER_FIGURES, plot_counterexample, plot_paper_figures, write_figures
-from pvtol_sym.params import Params
-from pvtol_sym.simulate import replay_counterexample, simulate
+from pvtol_sym.core.params import Params
+from pvtol_sym.dynamics import numeric
+from pvtol_sym.outputs.figures import PAPER_FIGURES, plot_counterexample, plot_paper_figures, write_figures
+from pvtol_sym.sim.simulate import replay_counterexample, simulate
 
 P = Params()
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pvtol_sym.generate import regenerate
-from pvtol_sym.params import Params
+from pvtol_sym.core.params import Params
+from pvtol_sym.outputs.generate import regenerate
 
 from .conftest import ROOT
 

@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from pvtol_sym.errors import InputError
-from pvtol_sym.params import PAPER_GAINS, Params, channel_matrix, channel_poles, parse_gains
+from pvtol_sym.core.errors import InputError
+from pvtol_sym.core.params import PAPER_GAINS, Params, channel_matrix, channel_poles, parse_gains
 
 
 def test_defaults_are_the_papers_section_4() -> None:

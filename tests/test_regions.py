@@ -14,18 +14,21 @@ import scipy.linalg as sla
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pvtol_sym import altitude, numeric, regions
-from pvtol_sym.cli import main
-from pvtol_sym.errors import InputError
-from pvtol_sym.params import Params
-from pvtol_sym.simulate import SimResult, simulate
+from pvtol_sym.cli.main import main
+from pvtol_sym.core.errors import InputError
+from pvtol_sym.core.params import Params
+from pvtol_sym.dynamics import numeric
+from pvtol_sym.outputs import stages
+from pvtol_sym.regions import analysis, certificates, linear, sampling, sdp
+from pvtol_sym.sim.simulate import SimResult, simulate
+from pvtol_sym.verify import paper_regions, replay
 
 P0 = Params()
 
 
 @pytest.fixture(scope="module")
-def report() -> regions.RegionReport:
-    return regions.analyse(P0, volume_samples=3000)
+def report() -> analysis.RegionReport:
+    return paper_regions.attach_verdicts(analysis.analyse(P0, volume_samples=3000))
 
 
 # --- the constraint -------------------------------------------------------------------------------------
@@ -33,8 +36,8 @@ def report() -> regions.RegionReport:
 
 @pytest.mark.parametrize("u_min", [0.0, 0.5, 10.0])
 def test_derived_constraint_matches_closed_form_exactly(u_min: float) -> None:
-    con = altitude.derive_thrust_constraint(P0, u_min)
-    c, b = altitude.thrust_constraint(P0, u_min)
+    con = linear.derive_thrust_constraint(P0, u_min)
+    c, b = linear.thrust_constraint(P0, u_min)
     assert con.c_exact == (0, 0, -1, 0)
     assert con.b_exact == Fraction(P0.g) - Fraction(u_min) / Fraction(P0.m)
     assert np.array_equal(con.c, c) and con.b == pytest.approx(b, rel=1e-15, abs=0)
@@ -56,7 +59,7 @@ def test_constraint_is_sufficient_for_any_attitude(th: float, u: float, dth: flo
 
 def test_constraint_is_exact_for_vertical_motion() -> None:
     # x channel at rest: theta stays 0 and u = m (z'' + g) along the nonlinear run.
-    s0 = altitude.hover_initial_state(P0, [1.0, -2.0, 1.5, -0.5], z_d=1.5)
+    s0 = numeric.hover_initial_state(P0, [1.0, -2.0, 1.5, -0.5], z_d=1.5)
     sim = simulate(P0, s0, numeric.hover_reference(0.0, 1.5), 8.0, dt=0.05)
     assert np.max(np.abs(sim.states[:, 4])) < 1e-12
     np.testing.assert_allclose(sim.states[:, 6], P0.m * (sim.flat[:, 5] + P0.g), rtol=0, atol=1e-9)
@@ -65,14 +68,14 @@ def test_constraint_is_exact_for_vertical_motion() -> None:
 def test_bad_u_min_is_rejected() -> None:
     for bad in (-1.0, P0.hover_thrust, math.nan):
         with pytest.raises(ValueError, match="u_min"):
-            altitude.thrust_constraint(P0, bad)
+            linear.thrust_constraint(P0, bad)
 
 
 # --- the exact limit ------------------------------------------------------------------------------------
 
 
 def test_exact_limit_bracket_and_value() -> None:
-    lim = altitude.exact_limit(P0)
+    lim = linear.exact_limit(P0)
     # The numbers worked out in the brief (sup 1.13585 at t = 1.854 s, radius 8.6367 < g).
     assert lim.peak.gain == pytest.approx(1.13585, abs=1e-5)
     assert lim.peak.t == pytest.approx(1.854, abs=1e-3)
@@ -80,8 +83,8 @@ def test_exact_limit_bracket_and_value() -> None:
     assert lim.radius_lower <= lim.radius <= lim.radius_upper
     assert lim.radius_upper - lim.radius_lower < 1e-9
     # Independent brute force: a dense grid of direct matrix exponentials never beats the certified upper bound.
-    a = altitude.closed_loop(P0)
-    c, _ = altitude.thrust_constraint(P0)
+    a = linear.closed_loop(P0)
+    c, _ = linear.thrust_constraint(P0)
     lam, vec = np.linalg.eig(a.T)  # independent route: modal form instead of expm
     coef = np.linalg.solve(vec, c.astype(complex))
     ts = np.linspace(0.0, 40.0, 200001)
@@ -91,38 +94,38 @@ def test_exact_limit_bracket_and_value() -> None:
 
 
 def test_tail_bound_holds() -> None:
-    a = altitude.closed_loop(P0)
-    c, _ = altitude.thrust_constraint(P0)
-    tb = altitude.tail_bound(a, c)
+    a = linear.closed_loop(P0)
+    c, _ = linear.thrust_constraint(P0)
+    tb = linear.tail_bound(a, c)
     assert tb.exact_checked and 0 < tb.alpha < 0.26
     for t in np.linspace(0.0, 60.0, 601):
         assert np.linalg.norm(sla.expm(a.T * t) @ c) <= tb.k * math.exp(-tb.alpha * t)
 
 
 def test_exact_limit_is_sharp() -> None:
-    lim = altitude.exact_limit(P0)
+    lim = linear.exact_limit(P0)
     d = lim.peak.direction
-    inside, unc = altitude.admissible(P0, np.array([0.999 * lim.radius * d, 1.001 * lim.radius * d]))
+    inside, unc = linear.admissible(P0, np.array([0.999 * lim.radius * d, 1.001 * lim.radius * d]))
     assert inside.tolist() == [True, False] and not unc.any()
-    assert altitude.first_violation_time(P0, 0.999 * lim.radius * d) is None
-    assert altitude.first_violation_time(P0, 1.001 * lim.radius * d) == pytest.approx(lim.peak.t, abs=0.2)
+    assert linear.first_violation_time(P0, 0.999 * lim.radius * d) is None
+    assert linear.first_violation_time(P0, 1.001 * lim.radius * d) == pytest.approx(lim.peak.t, abs=0.2)
 
 
 def test_o_inf_is_unbounded_along_a_real_mode() -> None:
     # The paper's gains have real poles; along -sign(c.v) v the output never becomes positive.
-    a = altitude.closed_loop(P0)
+    a = linear.closed_loop(P0)
     lam, vec = np.linalg.eig(a)
     k = int(np.argmin(np.abs(lam.imag) + (lam.real > -0.3) * 10))  # the real pole near -0.37
     v = np.real(vec[:, k])
     v = -np.sign(v[2] * -1.0) * v / np.linalg.norm(v)
-    inside, _ = altitude.admissible(P0, np.array([1e3 * v]))
+    inside, _ = linear.admissible(P0, np.array([1e3 * v]))
     assert inside[0]
 
 
 # --- certified regions ----------------------------------------------------------------------------------
 
 
-def test_all_certificates_verified_and_ordered(report: regions.RegionReport) -> None:
+def test_all_certificates_verified_and_ordered(report: analysis.RegionReport) -> None:
     names = [r.name for r in report.results]
     assert names == ["paper", "ball", "volume", "sos-4", "sos-6", "sos-4-vol", "sos-6-vol"]
     assert all(r.verified for r in report.results), [r.check.failed for r in report.results]
@@ -135,7 +138,7 @@ def test_all_certificates_verified_and_ordered(report: regions.RegionReport) -> 
     assert vol["volume"] > vol["ball"] > vol["paper"]
 
 
-def _sample_inside(report: regions.RegionReport, name: str, n: int, seed: int) -> np.ndarray:
+def _sample_inside(report: analysis.RegionReport, name: str, n: int, seed: int) -> np.ndarray:
     """Uniform samples of a certified set: directly for ellipsoids, by rejection from a box for SOS sets."""
     cert = report.by_name(name).cert
     rng = np.random.default_rng(seed)
@@ -149,38 +152,38 @@ def _sample_inside(report: regions.RegionReport, name: str, n: int, seed: int) -
     else:
         w = 2.0 * report.limit.radius
         pts = rng.uniform(-w, w, size=(60 * n, 4))
-        pts = pts[regions.members(cert, pts)][:n]
+        pts = pts[certificates.members(cert, pts)][:n]
     assert len(pts) >= n // 2
     return pts
 
 
 @pytest.mark.parametrize("name", ["paper", "ball", "volume", "sos-4", "sos-6", "sos-4-vol", "sos-6-vol"])
 def test_no_sampled_run_inside_a_certified_set_reaches_the_constraint(
-    report: regions.RegionReport, name: str
+    report: analysis.RegionReport, name: str
 ) -> None:
     pts = _sample_inside(report, name, 400, seed=3)
     # Also the boundary: scale each sample to the edge of the set.
-    vals = regions.values(report.by_name(name).cert, pts)
+    vals = certificates.values(report.by_name(name).cert, pts)
     if report.by_name(name).cert["kind"] == "quadratic":
         edge = pts / np.sqrt(vals)[:, None]
     else:
         edge = pts / vals[:, None] ** (1.0 / report.by_name(name).cert["degree"])
-    inside, _ = altitude.admissible(P0, np.vstack([pts, 0.999999 * edge]))
+    inside, _ = linear.admissible(P0, np.vstack([pts, 0.999999 * edge]))
     assert inside.all()
 
 
-def test_certified_boundary_runs_in_the_nonlinear_loop(report: regions.RegionReport) -> None:
+def test_certified_boundary_runs_in_the_nonlinear_loop(report: analysis.RegionReport) -> None:
     cert = report.by_name("sos-6").cert
     pts = _sample_inside(report, "sos-6", 3, seed=8)
-    vals = regions.values(cert, pts)
+    vals = certificates.values(cert, pts)
     for e0 in pts / vals[:, None] ** (1.0 / 6):
-        s0 = altitude.hover_initial_state(P0, 0.9999 * e0)
+        s0 = numeric.hover_initial_state(P0, 0.9999 * e0)
         sim = simulate(P0, s0, numeric.hover_reference(), 25.0, dt=0.05)
         assert not sim.singular
         assert np.min(sim.states[:, 6]) > 0
 
 
-def test_volume_ratios_are_estimated(report: regions.RegionReport) -> None:
+def test_volume_ratios_are_estimated(report: analysis.RegionReport) -> None:
     for r in report.results:
         assert r.volume_ratio is not None and r.volume_ratio_se is not None
         assert 0.0 <= r.volume_ratio < 1.0
@@ -194,34 +197,34 @@ def test_volume_ratios_are_estimated(report: regions.RegionReport) -> None:
 
 def test_direction_and_decay_objectives() -> None:
     d = np.array([0.0, 1.0, 0.0, 0.0])
-    pm_dir, _ = regions.sdp_quadratic(P0, "direction", direction=d)
-    pm_ball, _ = regions.sdp_quadratic(P0, "ball")
-    c, b = altitude.thrust_constraint(P0)
+    pm_dir, _ = sdp.sdp_quadratic(P0, "direction", direction=d)
+    pm_ball, _ = sdp.sdp_quadratic(P0, "ball")
+    c, b = linear.thrust_constraint(P0)
 
     def reach(pm: np.ndarray) -> float:  # how far along d the level-b^2/(c'P^-1c) ellipsoid extends
         level = b * b / (c @ np.linalg.solve(pm, c))
         return math.sqrt(level / (d @ pm @ d))
 
     assert reach(pm_dir) >= reach(pm_ball) * (1 - 1e-6)
-    rep = regions.analyse(P0, objective="ball", decay=0.1, sos_degrees=(), volume_samples=0, verdicts=False)
+    rep = analysis.analyse(P0, objective="ball", decay=0.1, sos_degrees=(), volume_samples=0)
     cert = rep.by_name("ball-decay").cert
     assert rep.by_name("ball-decay").verified and cert["decay_rate"] == "1/10"
     with pytest.raises(InputError, match="infeasible"):
-        regions.analyse(P0, decay=0.3, sos_degrees=(), volume_samples=0, verdicts=False)
+        analysis.analyse(P0, decay=0.3, sos_degrees=(), volume_samples=0)
     with pytest.raises(InputError, match="direction"):
-        regions.sdp_quadratic(P0, "direction")
+        sdp.sdp_quadratic(P0, "direction")
 
 
 def test_other_gains_and_u_min() -> None:
     # A different vehicle and a thrust floor: the whole chain still certifies and stays below the limit.
     p = Params(m=1.2, g=9.81, k_alt=(4.0, 8.0, 8.0, 4.0))
-    rep = regions.analyse(p, u_min=3.0, sos_degrees=(4,), sos_volume_degrees=(4,), volume_samples=0, verdicts=False)
+    rep = analysis.analyse(p, u_min=3.0, sos_degrees=(4,), sos_volume_degrees=(4,), volume_samples=0)
     assert rep.limit.b == pytest.approx(9.81 - 3.0 / 1.2)
     assert all(r.verified for r in rep.results)
     assert all(r.ball_radius < rep.limit.radius_lower for r in rep.results)
     # Fast gains: the degree-6 Gram margin 1e-7 does not survive rounding, a larger one (retried) does.
     fast = Params(k_alt=(16.0, 32.0, 24.0, 8.0))
-    rep = regions.analyse(fast, sos_degrees=(6,), sos_volume_degrees=(), volume_samples=0, verdicts=False)
+    rep = analysis.analyse(fast, sos_degrees=(6,), sos_volume_degrees=(), volume_samples=0)
     sos6 = rep.by_name("sos-6")
     assert sos6.verified and sos6.cert["sdp_margin"] != "1e-07"
     assert 0.999 < sos6.ball_radius / rep.limit.radius < 1.0
@@ -232,8 +235,8 @@ def test_other_gains_and_u_min() -> None:
 
 @pytest.mark.parametrize("key", ["eq76", "eq82"])
 def test_paper_regions_fail_with_a_replayed_counterexample(key: str) -> None:
-    radius = altitude.paper_claim_radii(P0)[key]
-    v = altitude.paper_region_verdict(P0, radius)
+    radius = paper_regions.paper_claim_radii(P0)[key]
+    v = paper_regions.paper_region_verdict(P0, radius)
     assert v["inside"] is False
     ce = v["counterexample"]
     assert isinstance(ce, dict)
@@ -242,12 +245,12 @@ def test_paper_regions_fail_with_a_replayed_counterexample(key: str) -> None:
     assert e0[2] > -P0.g and ce["u0"] > 0  # realisable: u(0) > 0 with theta(0) = 0
     t_pred = ce["t_violation"]
     assert t_pred is not None and t_pred > 0
-    s0 = altitude.hover_initial_state(P0, e0, x_d=-1.0, z_d=1.5)
+    s0 = numeric.hover_initial_state(P0, e0, x_d=-1.0, z_d=1.5)
     assert s0[4] == 0.0 and s0[6] == pytest.approx(ce["u0"])
     sim = simulate(P0, s0, numeric.hover_reference(-1.0, 1.5), 5.0, dt=0.001)
     assert _first_thrust_zero(sim) == pytest.approx(t_pred, abs=1e-3)
-    replay = altitude.replay_in_nonlinear_loop(P0, e0)
-    assert replay["t_thrust_floor"] == pytest.approx(t_pred, abs=1e-3)
+    rec = replay.replay_in_nonlinear_loop(P0, e0)
+    assert rec["t_thrust_floor"] == pytest.approx(t_pred, abs=1e-3)
 
 
 def _first_thrust_zero(sim: SimResult) -> float | None:
@@ -267,13 +270,13 @@ def _first_thrust_zero(sim: SimResult) -> float | None:
 
 
 def test_paper_verdict_inside_below_the_limit() -> None:
-    v = altitude.paper_region_verdict(P0, 0.99 * altitude.exact_limit(P0).radius)
+    v = paper_regions.paper_region_verdict(P0, 0.99 * linear.exact_limit(P0).radius)
     assert v["inside"] is True and "counterexample" not in v
     # Exactly at r* the bracket cannot decide: undecided, never a fake counterexample.
-    v = altitude.paper_region_verdict(P0, altitude.exact_limit(P0).radius)
+    v = paper_regions.paper_region_verdict(P0, linear.exact_limit(P0).radius)
     assert v["inside"] is None and "counterexample" not in v
     with pytest.raises(ValueError):
-        altitude.paper_region_verdict(P0, -1.0)
+        paper_regions.paper_region_verdict(P0, -1.0)
 
 
 # --- command and stage ----------------------------------------------------------------------------------
@@ -315,13 +318,13 @@ def test_region_bad_input_exit_2(argv: list[str], capsys: pytest.CaptureFixture[
 
 def test_lyapunov_q_changes_the_paper_construction() -> None:
     q = np.diag([1.0, 1.0, 10.0, 1.0])
-    rep = regions.analyse(P0, lyapunov_q=q, sos_degrees=(), sos_volume_degrees=(), volume_samples=0, verdicts=False)
+    rep = analysis.analyse(P0, lyapunov_q=q, sos_degrees=(), sos_volume_degrees=(), volume_samples=0)
     paper = rep.by_name("paper")
     assert paper.verified
-    pm = regions.lyapunov_p(P0, q)
-    a = altitude.closed_loop(P0)
+    pm = sdp.lyapunov_p(P0, q)
+    a = linear.closed_loop(P0)
     np.testing.assert_allclose(a.T @ pm + pm @ a, -q, atol=1e-12)  # eq (39) itself
-    default = regions.analyse(P0, sos_degrees=(), sos_volume_degrees=(), volume_samples=0, verdicts=False)
+    default = analysis.analyse(P0, sos_degrees=(), sos_volume_degrees=(), volume_samples=0)
     assert paper.ball_radius != pytest.approx(default.by_name("paper").ball_radius, rel=1e-3)
 
 
@@ -329,7 +332,7 @@ def test_stage_is_deterministic_and_rechecks(tmp_path: Path) -> None:
     digests = []
     for k in range(2):
         out = tmp_path / f"gen{k}"
-        line = regions.write_stage(P0, out)
+        line = stages.write_stage(P0, out)
         assert "7/7 certificates verified" in line
         files = sorted(p for p in out.rglob("*") if p.is_file())
         digests.append({p.relative_to(out).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest() for p in files})
@@ -340,8 +343,8 @@ def test_stage_is_deterministic_and_rechecks(tmp_path: Path) -> None:
             assert main(["check-certificate", str(path)]) == 0
 
 
-def test_physical_table(report: regions.RegionReport) -> None:
-    rows = {r["quantity"]: r for r in regions.physical_table(report)}
+def test_physical_table(report: analysis.RegionReport) -> None:
+    rows = {r["quantity"]: r for r in analysis.physical_table(report)}
     assert len(rows) == 8
     for r in rows.values():
         assert r["exact_limit"] is not None and r["certified"] is not None
@@ -351,24 +354,24 @@ def test_physical_table(report: regions.RegionReport) -> None:
     # ... and the climb-rate limit is where braking needs z'' < -g: check it against an independent expm run.
     up = rows["climb rate z'(0), upwards"]["exact_limit"]
     assert isinstance(up, float)
-    a = altitude.closed_loop(P0)
+    a = linear.closed_loop(P0)
     ts = np.linspace(0.0, 20.0, 20001)
     z2 = [(sla.expm(a * t) @ np.array([0.0, up, 0.0, 0.0]))[2] for t in ts[::20]]
     assert min(z2) == pytest.approx(-P0.g, abs=1e-3)
 
 
-def test_batch_runs_agree_with_the_linear_prediction_and_the_certificates(report: regions.RegionReport) -> None:
+def test_batch_runs_agree_with_the_linear_prediction_and_the_certificates(report: analysis.RegionReport) -> None:
     rng = np.random.default_rng(17)
     pts = rng.uniform(-15.0, 15.0, size=(300, 4))
     pts = pts[pts[:, 2] > -0.95 * P0.g]  # starts with u(0) > 0 at theta = 0
-    inside, uncertain = altitude.admissible(P0, pts)
-    runs = regions.batch_reaches(P0, pts)
+    inside, uncertain = linear.admissible(P0, pts)
+    runs = sampling.batch_reaches(P0, pts)
     # Every run that reached u = 0 must start outside O_inf; every run that stayed clear of it (sampled margin
     # well above the RK4 sampling bound) inside. Borderline linear-grid cases are left out.
     clear = ~uncertain & (runs["reached"] | (runs["margin"] > 10 * runs["sampling_error"]))
     assert clear.sum() > 0.9 * len(pts) and 0 < runs["reached"].sum() < len(pts)
     assert np.array_equal(runs["reached"][clear], ~inside[clear])
-    checks = regions.sampled_check(report, n_per_set=40)
+    checks = sampling.sampled_check(report, n_per_set=40)
     assert set(checks) == {r.name for r in report.results}
     for v in checks.values():
         assert v["runs"] == 40 and v["reached"] == 0

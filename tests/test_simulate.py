@@ -6,23 +6,22 @@ from __future__ import annotations
 import json
 import sys
 import types
+from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.linalg as sla
 from scipy.optimize import brentq
 
-from pvtol_sym import numeric
-from pvtol_sym.cli import main
-from pvtol_sym.errors import InputError
-from pvtol_sym.params import Params, channel_matrix
-from pvtol_sym.simulate import (
-    paper_section4_observations,
-    replay_counterexample,
-    settling_time,
-    simulate,
-    summarize,
-)
+from pvtol_sym.cli.main import main
+from pvtol_sym.core.errors import InputError
+from pvtol_sym.core.params import Params, channel_matrix
+from pvtol_sym.dynamics import numeric
+from pvtol_sym.dynamics.laws import LAW_NAMES, named_law, printed_law
+from pvtol_sym.sim.simulate import replay_counterexample, settling_time, simulate, summarize
+from pvtol_sym.verify.section4 import paper_section4_observations
+
+from .conftest import run_cli
 
 P = Params()
 # DOP853 at rtol = atol = 1e-10 over 25 s: the flat error follows exp(A t) e0 to ~5e-9 (measured), so states
@@ -247,9 +246,9 @@ def test_cli_counterexample_file_and_plot(tmp_path, capsys: pytest.CaptureFixtur
 def test_cli_from_claim_uses_claims_module(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     claim = types.SimpleNamespace(id="thm3", counterexample=CX)
     holds = types.SimpleNamespace(id="thm1", counterexample=None)
-    fake = types.ModuleType("pvtol_sym.claims")
+    fake = types.ModuleType("pvtol_sym.verify.claims")
     fake.verify_all = lambda p=None: [holds, claim]  # type: ignore[attr-defined]
-    monkeypatch.setitem(sys.modules, "pvtol_sym.claims", fake)
+    monkeypatch.setitem(sys.modules, "pvtol_sym.verify.claims", fake)
     assert main(["simulate", "--from-claim", "thm3", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["singularity_reached"] is True
     assert main(["simulate", "--from-claim", "thm1"]) == 2
@@ -258,26 +257,35 @@ def test_cli_from_claim_uses_claims_module(monkeypatch: pytest.MonkeyPatch, caps
     assert "unknown claim" in capsys.readouterr().err
 
 
-def test_replay_uses_the_named_control_law(monkeypatch: pytest.MonkeyPatch) -> None:
-    calls: list[str] = []
-
-    def printed_law(name: str):  # type: ignore[no-untyped-def]
-        if name != "eq87":
-            raise ValueError(name)
-        calls.append(name)
-        return lambda p, s, r: numeric.control(p, s, r, True)
-
-    fake = types.ModuleType("pvtol_sym.claims")
-    fake.printed_law = printed_law  # type: ignore[attr-defined]
-    monkeypatch.setitem(sys.modules, "pvtol_sym.claims", fake)
-    res = replay_counterexample(P, {**CX, "control": "eq87", "t_final": 2.0})
-    assert calls == ["eq87"] and res.singular
-    with pytest.raises(InputError, match="unknown control law"):
+def test_replay_uses_the_named_control_law() -> None:
+    # The real law table: eq87 as printed flies the paper's start into the singularity sooner than the
+    # corrected law does from the same start (which, from CX, also fails: CX is outside every region).
+    printed = replay_counterexample(P, {**CX, "control": "eq87", "t_final": 2.0})
+    assert printed.singular
+    via_arg = replay_counterexample(P, {**CX, "t_final": 2.0}, control=printed_law("eq87"))
+    np.testing.assert_array_equal(printed.states, via_arg.states)
+    with pytest.raises(InputError, match="unknown control law 'eq99'"):
         replay_counterexample(P, {**CX, "control": "eq99"})
 
 
+def test_unknown_law_is_refused_at_lookup() -> None:
+    with pytest.raises(InputError, match="unknown control law"):
+        printed_law("eq87-typo")  # not at the first call: the lookup itself refuses
+    assert named_law("corrected") is None
+    assert all(callable(named_law(n)) for n in LAW_NAMES if n != "corrected")
+
+
+def test_cli_counterexample_with_unknown_law_is_one_line(tmp_path: Path) -> None:
+    f = tmp_path / "cx.json"
+    f.write_text(json.dumps({**CX, "control": "eq87-typo"}))
+    res = run_cli("simulate", "--counterexample", str(f))
+    err = res.stderr.strip().splitlines()
+    assert res.returncode == 2, res.stderr
+    assert len(err) == 1 and err[0].startswith("pvtol-sym: error:") and "eq87-typo" in err[0]
+
+
 def test_cli_scenario_choices_match_trajectories() -> None:
-    from pvtol_sym.cli import SIM_SCENARIOS
-    from pvtol_sym.trajectories import SCENARIOS
+    from pvtol_sym.cli.main import SIM_SCENARIOS
+    from pvtol_sym.sim.trajectories import SCENARIOS
 
     assert tuple(SCENARIOS) == SIM_SCENARIOS

@@ -6,11 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pvtol_sym import numeric
-from pvtol_sym.errors import InputError
-from pvtol_sym.params import Params
-from pvtol_sym.simulate import tracking_study
-from pvtol_sym.trajectories import (
+from pvtol_sym.core.errors import InputError
+from pvtol_sym.core.params import Params
+from pvtol_sym.dynamics import numeric
+from pvtol_sym.sim.tracking import tracking_study
+from pvtol_sym.sim.trajectories import (
     SCENARIOS,
     Circle,
     FigureEight,

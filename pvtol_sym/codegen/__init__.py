@@ -1,0 +1,4 @@
+"""The embeddable C controller library (CasADi kernels behind a small C API) and its benchmark.
+
+The layer order is in docs/architecture.md.
+"""

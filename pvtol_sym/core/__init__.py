@@ -1,0 +1,4 @@
+"""Foundation: errors, parameters, exact rational arithmetic, atomic file writing. Imports nothing of the package.
+
+The layer order is in docs/architecture.md.
+"""

@@ -1,0 +1,97 @@
+"""``pvtol-sym all``: regenerate every committed output under ``generated/`` in one atomic step.
+
+Each stage writes its files into a fresh folder; only when all stages succeed does that folder replace the
+target, so an error leaves the previous tree untouched. ``MANIFEST.json`` records the versions of the tools
+that shape the generated text and a SHA-256 per file.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from pvtol_sym.core.errors import InputError
+from pvtol_sym.core.io import atomic_dir, sha256_file, write_json
+from pvtol_sym.core.params import Params
+
+__all__ = ["PINNED_TOOLS", "Stage", "manifest", "regenerate", "stages"]
+
+#: Packages whose version changes the bytes of some generated file (pinned in pyproject.toml).
+PINNED_TOOLS = ("sympy", "casadi", "numpy", "scipy", "matplotlib", "cvxpy", "clarabel", "scs")
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One generator: ``run(params, out_dir)`` writes its files below ``out_dir`` and returns a summary line."""
+
+    name: str
+    run: Callable[[Params, Path], str]
+
+
+def stages() -> list[Stage]:
+    """The generators of ``pvtol-sym all``, in order."""
+    from pvtol_sym.codegen import library as codegen
+    from pvtol_sym.outputs import figures, report
+    from pvtol_sym.outputs import stages as outputs_stages
+
+    return [
+        Stage("equations", report.write_equations),
+        Stage("claims", report.write_claims),
+        Stage("figures", figures.write_figures),
+        Stage("c", codegen.run_stage),
+        Stage("certificates", outputs_stages.write_stage),
+    ]
+
+
+def _version(dist: str) -> str:
+    try:
+        return importlib.metadata.version(dist)
+    except importlib.metadata.PackageNotFoundError:
+        return "not installed"
+
+
+def manifest(root: Path, params: Params) -> dict[str, object]:
+    """Tool versions, the parameters used, and the SHA-256 of every file below ``root``."""
+    files = sorted(p for p in root.rglob("*") if p.is_file() and p.name != "MANIFEST.json")
+    return {
+        "generator": f"pvtol-sym {_version('pvtol-sym')}",
+        "python": platform.python_version(),
+        "tools": {name: _version(name) for name in PINNED_TOOLS},
+        "params": params.as_dict(),
+        "files": {p.relative_to(root).as_posix(): sha256_file(p) for p in files},
+    }
+
+
+def _check_replaceable(out: Path) -> None:
+    # The tree is replaced whole: never let "--out ." or a home folder be swapped for generated files.
+    if out.is_symlink() or (out.exists() and not out.is_dir()):
+        raise InputError(f"--out {out}: exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not (out / "MANIFEST.json").is_file():
+        raise InputError(f"--out {out}: folder is not empty and holds no MANIFEST.json (not a pvtol-sym output "
+                         f"folder); refusing to replace it")
+
+
+def regenerate(out: Path, params: Params, log: Callable[[str], None] = print) -> list[str]:
+    """Run every stage into a temporary tree and swap it in for ``out``. Returns the summary lines.
+
+    Raises
+    ------
+    InputError
+        If ``out`` exists but is not an earlier output folder (it would be replaced whole).
+    """
+    out = Path(out)
+    _check_replaceable(out)
+    lines: list[str] = []
+    with atomic_dir(out) as tmp:
+        for stage in stages():
+            t0 = time.perf_counter()
+            summary = stage.run(params, tmp)
+            line = f"{stage.name:<12} {time.perf_counter() - t0:6.2f} s  {summary}"
+            log(line)
+            lines.append(line)
+        write_json(tmp / "MANIFEST.json", manifest(tmp, params))
+    return lines

@@ -1,0 +1,65 @@
+"""The ``certificates`` stage of ``pvtol-sym all``: certificate files, their summary and the region figures."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+from pvtol_sym.core.params import Params
+from pvtol_sym.regions import certificates
+from pvtol_sym.regions.analysis import analyse
+from pvtol_sym.regions.sampling import sampled_check
+from pvtol_sym.verify.paper_regions import attach_verdicts
+
+__all__ = [
+    "write_stage",
+]
+
+# --- the pvtol-sym all stage ---------------------------------------------------------------------------
+
+
+def write_stage(p: Params, out: Path) -> str:
+    """``Stage("certificates")``: write ``certificates/*.json``, ``certificates/summary.json``, the figures."""
+    rep = attach_verdicts(analyse(p))
+    folder = out / "certificates"
+    folder.mkdir(parents=True, exist_ok=True)
+    for r in rep.results:
+        if r.verified:
+            # What was checked, for the reader; check-certificate ignores it and re-derives everything.
+            certificates.write(folder / f"{r.name}.json", {**r.cert, "checked": r.check.as_dict()})
+    from pvtol_sym.core.io import write_json
+
+    summary = rep.as_json()
+    summary["sampled_runs"] = {
+        "method": "RK4 batch simulator (pvtol_sym.sim.batch), 25 s, dt 0.01 s, starts at 0.999 x the boundary of each "
+        "certified set in uniformly random directions, x channel at rest, set-point (-1, 1.5) m",
+        "per_set": (checks := sampled_check(rep)),
+    }
+    write_json(folder / "summary.json", _round_floats(summary))
+    from pvtol_sym.outputs import region_figures as region_plots
+
+    figs = region_plots.write_figures(rep, out / "figures")
+    best = rep.best()
+    quad = rep.best_quadratic()
+    n_ok = sum(r.verified for r in rep.results)
+    n_runs = sum(int(v["runs"]) for v in checks.values())  # type: ignore[call-overload]
+    n_bad = sum(int(v["reached"]) for v in checks.values())  # type: ignore[call-overload]
+    return (
+        f"{n_runs} boundary runs, {n_bad} reached u_min; "
+        f"{n_ok}/{len(rep.results)} certificates verified; best {best.name if best else '-'} "
+        f"{(best.ball_radius / rep.limit.radius) if best else 0:.4f} r*, quadratic "
+        f"{(quad.ball_radius / rep.limit.radius) if quad else 0:.4f} r* (r* = {rep.limit.radius:.4f}); "
+        f"{len(figs)} figures"
+    )
+
+
+def _round_floats(obj: Any, digits: int = 10) -> Any:
+    """Round floats for the summary file: the last bits of a solver's output are not reproducible."""
+    if isinstance(obj, float):
+        return float(f"{obj:.{digits}g}") if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _round_floats(v, digits) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_round_floats(v, digits) for v in obj]
+    return obj

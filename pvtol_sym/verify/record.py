@@ -1,0 +1,81 @@
+"""The record of one verdict and how a report is rendered.
+
+Shared by :mod:`pvtol_sym.verify.claims` (equations, corollaries, Theorems 1-2) and
+:mod:`pvtol_sym.verify.region_claims` (the regions of Theorems 3-4).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from pvtol_sym.symbolic.paper import PrintedEquation
+
+__all__ = [
+    "STATUSES",
+    "Claim",
+    "equation_claim",
+    "format_poles",
+    "report_json",
+    "summary_table",
+]
+
+STATUSES = ("confirmed", "corrected", "conditional", "refuted", "unverified")
+Array = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One verdict of the report (the JSON record of ``pvtol-sym verify --json``)."""
+
+    id: str
+    kind: str  # equation | corollary | theorem | consistency
+    status: str
+    printed: str
+    derived: str
+    detail: str
+    counterexample: dict[str, object] | None = None
+    where: str = ""
+
+    def as_json(self) -> dict[str, object]:
+        return {
+            "id": self.id, "kind": self.kind, "status": self.status, "printed": self.printed,
+            "derived": self.derived, "detail": self.detail, "counterexample": self.counterexample,
+        }
+
+
+def format_poles(poles: npt.NDArray[np.complex128]) -> str:
+    return ", ".join(f"{z.real:.6g}" if abs(z.imag) < 1e-12 else f"{z.real:.6g}{z.imag:+.6g}j" for z in poles)
+
+
+def equation_claim(c_eq: PrintedEquation, status: str, derived: str, detail: str,
+              cx: dict[str, object] | None = None) -> Claim:
+    return Claim(c_eq.id, "equation", status, c_eq.latex, derived, detail, cx, c_eq.where)
+
+
+def report_json(claims: list[Claim]) -> dict[str, object]:
+    """The ``--json`` document: ``{"claims": [...], "summary": {...}}``."""
+    counts = {s: sum(c.status == s for c in claims) for s in STATUSES}
+    return {
+        "claims": [c.as_json() for c in claims],
+        "summary": {"total": len(claims), **counts,
+                    "not_confirmed": [c.id for c in claims if c.status != "confirmed"]},
+    }
+
+
+def summary_table(claims: list[Claim], brief: bool = True) -> str:
+    """A fixed-width table for the terminal."""
+    w = max(len(c.id) for c in claims) + 2
+    lines = [f"{'id':<{w}}{'kind':<13}{'status':<13}detail", "-" * 100]
+    for c in claims:
+        text = c.detail if not brief else (c.detail[:72] + "..." if len(c.detail) > 75 else c.detail)
+        lines.append(f"{c.id:<{w}}{c.kind:<13}{c.status:<13}{text}")
+        if not brief:
+            lines.append(f"{'':<{w + 26}}printed: {c.printed}")
+            lines.append(f"{'':<{w + 26}}derived: {c.derived}")
+    counts = {s: sum(c.status == s for c in claims) for s in STATUSES}
+    lines.append("-" * 100)
+    lines.append(f"{len(claims)} claims: " + ", ".join(f"{n} {s}" for s, n in counts.items()))
+    return "\n".join(lines)
