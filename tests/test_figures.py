@@ -45,3 +45,46 @@ def test_plot_counterexample(tmp_path: Path) -> None:
     res = replay_counterexample(P, cx)
     out = plot_counterexample(P, cx, res, tmp_path / "counterexample_thm3.png")
     assert out.exists() and out.stat().st_size > 5_000
+
+
+HOSTILE_RC = {"lines.linewidth": 5.0, "font.size": 20.0, "axes.grid": True, "axes.facecolor": "black",
+              "figure.dpi": 33.0, "axes.prop_cycle": __import__("matplotlib").cycler(color=["#ff00ff"])}
+
+
+def test_region_figures_ignore_the_users_matplotlib_settings(tmp_path: Path) -> None:
+    # The same computed slices drawn under matplotlib's defaults and under a hostile rc give the same bytes.
+    import matplotlib as mpl
+
+    from pvtol_sym.outputs import region_figures
+    from pvtol_sym.regions.analysis import analyse
+    from pvtol_sym.regions.sampling import plane_slice
+
+    rep = analyse(P, objective="ball", sos_degrees=(), sos_volume_degrees=(), volume_samples=0)
+    slices = {n: plane_slice(rep, u1, u2, half, n_grid=41, n_runs=8)
+              for n, (u1, u2, half) in region_figures.plane_specs(rep).items()}
+    plain = [f.read_bytes() for f in region_figures.write_figures(rep, slices, tmp_path / "plain")]
+    with mpl.rc_context(HOSTILE_RC):
+        hostile = [f.read_bytes() for f in region_figures.write_figures(rep, slices, tmp_path / "hostile")]
+    assert plain == hostile
+    assert not [f for f in (tmp_path / "hostile").iterdir() if f.name.startswith(".")]
+
+
+def test_paper_figures_ignore_the_users_matplotlib_settings(tmp_path: Path) -> None:
+    import matplotlib as mpl
+
+    res = simulate(P, numeric.hover_state(P), numeric.hover_reference(-1.0, 1.5), 5.0, dt=0.05)
+    plain = [f.read_bytes() for f in plot_paper_figures(P, res, tmp_path / "plain")]
+    with mpl.rc_context(HOSTILE_RC):
+        hostile = [f.read_bytes() for f in plot_paper_figures(P, res, tmp_path / "hostile")]
+    assert plain == hostile
+
+
+def test_no_module_selects_a_matplotlib_backend() -> None:
+    import ast
+
+    from pvtol_sym.core import layers
+
+    for mod, path in layers.modules().items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "use":
+                assert not (isinstance(node.func.value, ast.Name) and node.func.value.id in {"matplotlib", "mpl"}), mod

@@ -58,6 +58,8 @@ def _cmd_all(args: argparse.Namespace) -> int:
 
     p = params_from_args(args)
     out = Path(args.out)
+    if args.check:
+        return _check_tree(p, out)
     print(f"regenerating {out}/ ...")
     regenerate(out, p)
     from pvtol_sym.verify.claims import summary_table, verify_all
@@ -65,6 +67,23 @@ def _cmd_all(args: argparse.Namespace) -> int:
     print()
     print(summary_table(verify_all(p), brief=True))
     return 0
+
+
+def _check_tree(p: Params, out: Path) -> int:
+    """``all --check``: regenerate into a temporary folder and compare with ``out`` (exit 1 when stale)."""
+    import tempfile
+
+    from pvtol_sym.outputs.generate import regenerate
+    from pvtol_sym.outputs.tree_diff import compare_trees, read_tree
+
+    if not out.is_dir():
+        raise InputError(f"--out {out}: no such folder to check")
+    with tempfile.TemporaryDirectory(prefix="pvtol-check-") as tmp:
+        fresh = Path(tmp) / "fresh"
+        regenerate(fresh, p, log=lambda line: print(line, file=sys.stderr))
+        diff = compare_trees(read_tree(fresh), read_tree(out))
+    print(diff.report(committed_name=str(out)))
+    return 0 if diff.identical else 1
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:
@@ -257,6 +276,8 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
 
     a = sub.add_parser("all", help="regenerate everything under generated/ and print the verification summary")
     a.add_argument("--out", default=str(DEFAULT_OUT), help="output folder (default %(default)s)")
+    a.add_argument("--check", action="store_true",
+                   help="regenerate into a temporary folder and compare with --out: a diff per stale file, exit 1")
     _add_params(a)
     commands["all"] = _cmd_all
 

@@ -1,50 +1,42 @@
 """The paper's Figures 2-9 regenerated, an overview page, the tracking study plots and counterexample plots.
 
-Plots are drawn with matplotlib's Agg canvas directly (no pyplot state), under matplotlib's built-in default
-style (a user's matplotlibrc cannot change the bytes), and saved without the ``Software`` metadata entry, so
-regenerating gives byte-identical PNGs with the pinned matplotlib. 100 dpi keeps each file well under 100 KB.
+Plots use :mod:`pvtol_sym.outputs.style` (matplotlib's defaults whatever the user's rc says, atomic saves
+without the ``Software`` metadata entry), so regenerating gives byte-identical PNGs with the pinned
+matplotlib. 100 dpi keeps each file well under 100 KB.
 """
 
 from __future__ import annotations
 
-import io
 import json
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib as mpl
 import numpy as np
 import numpy.typing as npt
 from matplotlib.axes import Axes
-from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.figure import Figure
 
-from pvtol_sym.core.io import atomic_write_bytes, atomic_write_text
+from pvtol_sym.core.io import atomic_write_text
 from pvtol_sym.core.params import Params
 from pvtol_sym.dynamics import numeric
+from pvtol_sym.outputs.style import new_figure, plot_style, save_figure
 from pvtol_sym.sim.simulate import SimResult, replay_counterexample, simulate, summarize
 from pvtol_sym.sim.tracking import tracking_study
 from pvtol_sym.sim.trajectories import Trajectory, steady_state_error
 from pvtol_sym.verify.section4 import paper_section4_observations
 
 __all__ = [
-    "DPI",
     "PAPER_FIGURES",
     "plot_counterexample",
     "plot_overview",
     "plot_paper_figures",
     "plot_tracking",
-    "save_figure",
     "simulation_summary",
     "write_figures",
 ]
 
 Array = npt.NDArray[np.float64]
 
-DPI = 100
-_SIZE = (6.4, 3.6)
 
 #: file stem -> (paper figure number, title) for Figures 2-9 of Section 4.
 PAPER_FIGURES: dict[str, tuple[int, str]] = {
@@ -59,39 +51,6 @@ PAPER_FIGURES: dict[str, tuple[int, str]] = {
 }
 
 TRACKING_SCENARIOS = ("paper", "circle", "figure8", "transition")
-
-
-@contextmanager
-def _style() -> Iterator[None]:
-    with mpl.rc_context():
-        mpl.rcdefaults()
-        mpl.rcParams.update(
-            {
-                "font.size": 9,
-                "axes.grid": True,
-                "grid.alpha": 0.35,
-                "lines.linewidth": 1.4,
-                "legend.fontsize": 8,
-                "figure.constrained_layout.use": True,
-                "path.simplify": True,
-            }
-        )
-        yield
-
-
-def _figure(size: tuple[float, float] = _SIZE, nrows: int = 1, ncols: int = 1) -> tuple[Figure, Any]:
-    fig = Figure(figsize=size)
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(nrows, ncols, squeeze=False)
-    return fig, axes
-
-
-def save_figure(fig: Figure, path: Path, dpi: int = DPI) -> Path:
-    """Save ``fig`` as PNG at ``path`` atomically, without the time- and version-dependent metadata."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
-    atomic_write_bytes(Path(path), buf.getvalue())
-    return Path(path)
 
 
 def _series(res: SimResult) -> dict[str, list[tuple[Array, str, str]]]:
@@ -158,9 +117,9 @@ def _draw(ax: Axes, stem: str, res: SimResult, p: Params) -> None:
 def plot_paper_figures(p: Params, res: SimResult, out_dir: Path) -> list[Path]:
     """Figures 2-9 of the paper as ``out_dir/fig2_position.png`` ... ``fig9_thrust_second_derivative.png``."""
     paths = []
-    with _style():
+    with plot_style():
         for stem in PAPER_FIGURES:
-            fig, axes = _figure()
+            fig, axes = new_figure()
             _draw(axes[0, 0], stem, res, p)
             paths.append(save_figure(fig, Path(out_dir) / f"{stem}.png"))
     return paths
@@ -168,8 +127,8 @@ def plot_paper_figures(p: Params, res: SimResult, out_dir: Path) -> list[Path]:
 
 def plot_overview(p: Params, res: SimResult, path: Path, title: str | None = None) -> Path:
     """Figures 2-9 on one page (4 x 2 panels)."""
-    with _style():
-        fig, axes = _figure((10.0, 10.0), 4, 2)
+    with plot_style():
+        fig, axes = new_figure((10.0, 10.0), 4, 2)
         for ax, stem in zip(axes.ravel(), PAPER_FIGURES, strict=True):
             _draw(ax, stem, res, p)
         fig.suptitle(
@@ -187,8 +146,8 @@ def plot_tracking(p: Params, studies: Mapping[str, Mapping[str, Any]], out_dir: 
     """``tracking_error_decay.png`` (Theorem 2 rate and the missing feed-forward) and ``tracking_paths.png``."""
     out_dir = Path(out_dir)
     paths = []
-    with _style():
-        fig, axes = _figure((11.0, 4.2), 1, 2)
+    with plot_style():
+        fig, axes = new_figure((11.0, 4.2), 1, 2)
         ax, ax2 = axes[0]
         rate = None
         for i, (name, st) in enumerate(studies.items()):
@@ -225,7 +184,7 @@ def plot_tracking(p: Params, studies: Mapping[str, Mapping[str, Any]], out_dir: 
         ax2.legend(loc="lower left")
         paths.append(save_figure(fig, out_dir / "tracking_error_decay.png", dpi=80))
 
-        fig, axes = _figure((11.0, 3.8), 1, 3)
+        fig, axes = new_figure((11.0, 3.8), 1, 3)
         for ax, name in zip(axes[0], ("circle", "figure8", "transition"), strict=True):
             if name not in studies:
                 ax.set_visible(False)
@@ -247,8 +206,8 @@ def plot_tracking(p: Params, studies: Mapping[str, Mapping[str, Any]], out_dir: 
 def plot_counterexample(p: Params, cx: Mapping[str, Any], result: SimResult, path: Path) -> Path:
     """Thrust (and ``z'' + g``, the quantity the certificates bound) of a replayed counterexample."""
     claim = str(cx.get("id", cx.get("claim", "counterexample")))
-    with _style():
-        fig, axes = _figure((6.4, 5.0), 2, 1)
+    with plot_style():
+        fig, axes = new_figure((6.4, 5.0), 2, 1)
         ax, ax2 = axes[0, 0], axes[1, 0]
         ax.plot(result.t, result.states[:, 6], "C4-", label="u")
         ax.axhline(0.0, color="r", lw=0.9, label="singularity u = 0")

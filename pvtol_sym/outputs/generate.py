@@ -59,7 +59,9 @@ def manifest(root: Path, params: Params) -> dict[str, object]:
     files = sorted(p for p in root.rglob("*") if p.is_file() and p.name != "MANIFEST.json")
     return {
         "generator": f"pvtol-sym {_version('pvtol-sym')}",
-        "python": platform.python_version(),
+        # What shapes the bytes: the Python minor version (float repr, dict order are stable across patch
+        # releases) and the pinned tools; not the patch release, which differs between machines.
+        "python": ".".join(platform.python_version_tuple()[:2]),
         "tools": {name: _version(name) for name in PINNED_TOOLS},
         "params": params.as_dict(),
         "files": {p.relative_to(root).as_posix(): sha256_file(p) for p in files},

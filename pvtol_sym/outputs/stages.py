@@ -6,10 +6,12 @@ import math
 from pathlib import Path
 from typing import Any
 
+from pvtol_sym.core.io import write_json
 from pvtol_sym.core.params import Params
+from pvtol_sym.outputs import region_figures
 from pvtol_sym.regions import certificates
 from pvtol_sym.regions.analysis import analyse
-from pvtol_sym.regions.sampling import sampled_check
+from pvtol_sym.regions.sampling import plane_slice, sampled_check
 from pvtol_sym.verify.paper_regions import attach_verdicts
 
 __all__ = [
@@ -28,8 +30,6 @@ def write_stage(p: Params, out: Path) -> str:
         if r.verified:
             # What was checked, for the reader; check-certificate ignores it and re-derives everything.
             certificates.write(folder / f"{r.name}.json", {**r.cert, "checked": r.check.as_dict()})
-    from pvtol_sym.core.io import write_json
-
     summary = rep.as_json()
     summary["sampled_runs"] = {
         "method": "RK4 batch simulator (pvtol_sym.sim.batch), 25 s, dt 0.01 s, starts at 0.999 x the boundary of each "
@@ -37,9 +37,8 @@ def write_stage(p: Params, out: Path) -> str:
         "per_set": (checks := sampled_check(rep)),
     }
     write_json(folder / "summary.json", _round_floats(summary))
-    from pvtol_sym.outputs import region_figures as region_plots
-
-    figs = region_plots.write_figures(rep, out / "figures")
+    slices = {name: plane_slice(rep, *spec) for name, spec in region_figures.plane_specs(rep).items()}
+    figs = region_figures.write_figures(rep, slices, out / "figures")
     best = rep.best()
     quad = rep.best_quadratic()
     n_ok = sum(r.verified for r in rep.results)

@@ -2,19 +2,24 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import numpy.typing as npt
 
 from pvtol_sym.core import params
 from pvtol_sym.core.params import Params
 from pvtol_sym.dynamics import numeric
+from pvtol_sym.regions import linear
 from pvtol_sym.regions.analysis import RegionReport
-from pvtol_sym.regions.certificates import extent
+from pvtol_sym.regions.certificates import extent, values
 
 Array = npt.NDArray[np.float64]
 
 __all__ = [
+    "PlaneSlice",
     "batch_reaches",
+    "plane_slice",
     "sampled_check",
 ]
 
@@ -67,3 +72,38 @@ def sampled_check(rep: RegionReport, n_per_set: int = 200, seed: int = 7) -> dic
             "max_sampling_error": float(np.max(runs["sampling_error"])),
         }
     return out
+
+
+@dataclass(frozen=True)
+class PlaneSlice:
+    """A plane ``e = a u1 + b u2`` through the altitude error space, evaluated for a figure.
+
+    ``grid`` is the 1-D coordinate of both axes; ``inside`` the exact limit's membership on the grid (linear
+    prediction, :func:`pvtol_sym.regions.linear.admissible`); ``values`` each verified certificate's function
+    on the grid (the set is ``value <= 1``); ``samples`` random plane coordinates flown in the nonlinear loop
+    and ``safe`` whether each run kept the thrust above ``u_min``.
+    """
+
+    u1: Array
+    u2: Array
+    grid: Array
+    inside: npt.NDArray[np.bool_]
+    values: dict[str, Array]
+    samples: Array
+    safe: npt.NDArray[np.bool_]
+
+
+def plane_slice(
+    rep: RegionReport, u1: Array, u2: Array, half: float, n_grid: int = 161, n_runs: int = 160, seed: int = 11
+) -> PlaneSlice:
+    """Evaluate the exact limit, the certificates and ``n_runs`` nonlinear runs on a plane of half-width ``half``."""
+    s = np.linspace(-half, half, n_grid)
+    g1, g2 = np.meshgrid(s, s)
+    pts = g1.ravel()[:, None] * u1 + g2.ravel()[:, None] * u2
+    inside, _ = linear.admissible(rep.params, pts, rep.u_min, dt=0.01)
+    vals = {r.name: values(r.cert, pts).reshape(g1.shape) for r in rep.results if r.verified}
+    rng = np.random.default_rng(seed)
+    samp = rng.uniform(-half, half, size=(n_runs, 2))
+    spts = samp[:, :1] * u1 + samp[:, 1:] * u2
+    safe = np.logical_not(batch_reaches(rep.params, spts, rep.u_min)["reached"])
+    return PlaneSlice(u1, u2, s, inside.reshape(g1.shape), vals, samp, safe)
