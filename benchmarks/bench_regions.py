@@ -14,7 +14,7 @@ from typing import Any
 
 from pvtol_sym.core.params import Params
 from pvtol_sym.regions import analysis, certificates, linear, sdp, sos
-from pvtol_sym.verify import paper_regions
+from pvtol_sym.regions.ball import ball_verdict
 
 
 def _best(fn: Callable[[], Any], repeat: int) -> tuple[float, Any]:
@@ -73,7 +73,7 @@ def main() -> None:
     rows.append(("analyse (all certificates, no volume)", t, ""))
     t, _ = _best(lambda: analysis.volume_ratios(rep, args.samples), 1)
     rows.append((f"volume ratios, {args.samples} samples", t, ""))
-    t, _ = _best(lambda: [paper_regions.paper_region_verdict(p, r, replay=True) for r in (p.g, 2 * p.g)], 1)
+    t, _ = _best(lambda: [ball_verdict(p, r, replay=True) for r in (p.g, 2 * p.g)], 1)
     rows.append(("paper verdicts (76), (82) + nonlinear replay", t, ""))
 
     col = max(len(r[0]) for r in rows)

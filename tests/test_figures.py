@@ -10,7 +10,8 @@ import numpy as np
 from pvtol_sym.core.params import Params
 from pvtol_sym.dynamics import numeric
 from pvtol_sym.outputs.figures import PAPER_FIGURES, plot_counterexample, plot_paper_figures, write_figures
-from pvtol_sym.sim.simulate import replay_counterexample, simulate
+from pvtol_sym.sim.replay import replay_counterexample
+from pvtol_sym.sim.simulate import simulate
 
 P = Params()
 
@@ -42,7 +43,7 @@ def test_figures_stage_files_deterministic_and_small(tmp_path: Path) -> None:
 def test_plot_counterexample(tmp_path: Path) -> None:
     cx = {"id": "thm3", "initial_state": list(numeric.hover_state(P)),
           "reference": list(numeric.hover_reference(0.0, -100.0)), "t_fail": 0.59}
-    res = replay_counterexample(P, cx)
+    res = replay_counterexample(P, cx).run
     out = plot_counterexample(P, cx, res, tmp_path / "counterexample_thm3.png")
     assert out.exists() and out.stat().st_size > 5_000
 

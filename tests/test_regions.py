@@ -20,8 +20,10 @@ from pvtol_sym.core.params import Params
 from pvtol_sym.dynamics import numeric
 from pvtol_sym.outputs import stages
 from pvtol_sym.regions import analysis, certificates, linear, sampling, sdp
+from pvtol_sym.regions.ball import ball_verdict
+from pvtol_sym.sim.replay import replay_altitude_error, replay_counterexample
 from pvtol_sym.sim.simulate import SimResult, simulate
-from pvtol_sym.verify import paper_regions, replay
+from pvtol_sym.verify import paper_regions
 
 P0 = Params()
 
@@ -236,21 +238,24 @@ def test_other_gains_and_u_min() -> None:
 @pytest.mark.parametrize("key", ["eq76", "eq82"])
 def test_paper_regions_fail_with_a_replayed_counterexample(key: str) -> None:
     radius = paper_regions.paper_claim_radii(P0)[key]
-    v = paper_regions.paper_region_verdict(P0, radius)
-    assert v["inside"] is False
-    ce = v["counterexample"]
-    assert isinstance(ce, dict)
-    e0 = np.array(ce["e0"])
+    v = ball_verdict(P0, radius)
+    assert v.inside is False
+    ce = v.counterexample
+    assert ce is not None
+    e0 = np.array(ce.e0)
     assert np.linalg.norm(e0) < radius  # strictly inside the claimed ball
-    assert e0[2] > -P0.g and ce["u0"] > 0  # realisable: u(0) > 0 with theta(0) = 0
-    t_pred = ce["t_violation"]
+    assert e0[2] > -P0.g and ce.u0 > 0  # realisable: u(0) > 0 with theta(0) = 0
+    t_pred = ce.t_violation
     assert t_pred is not None and t_pred > 0
     s0 = numeric.hover_initial_state(P0, e0, x_d=-1.0, z_d=1.5)
-    assert s0[4] == 0.0 and s0[6] == pytest.approx(ce["u0"])
+    assert s0[4] == 0.0 and s0[6] == pytest.approx(ce.u0)
     sim = simulate(P0, s0, numeric.hover_reference(-1.0, 1.5), 5.0, dt=0.001)
     assert _first_thrust_zero(sim) == pytest.approx(t_pred, abs=1e-3)
-    rec = replay.replay_in_nonlinear_loop(P0, e0)
-    assert rec["t_thrust_floor"] == pytest.approx(t_pred, abs=1e-3)
+    rec = replay_altitude_error(P0, e0)
+    assert rec.reached and rec.t_fail == pytest.approx(t_pred, abs=1e-3)
+    # The same start through the region verdict's record and a counterexample replay: one failure time.
+    again = replay_counterexample(P0, rec.record("test"))
+    assert again.t_fail == rec.t_fail
 
 
 def _first_thrust_zero(sim: SimResult) -> float | None:
@@ -270,13 +275,13 @@ def _first_thrust_zero(sim: SimResult) -> float | None:
 
 
 def test_paper_verdict_inside_below_the_limit() -> None:
-    v = paper_regions.paper_region_verdict(P0, 0.99 * linear.exact_limit(P0).radius)
-    assert v["inside"] is True and "counterexample" not in v
+    v = ball_verdict(P0, 0.99 * linear.exact_limit(P0).radius)
+    assert v.inside is True and v.counterexample is None and "counterexample" not in v.as_json()
     # Exactly at r* the bracket cannot decide: undecided, never a fake counterexample.
-    v = paper_regions.paper_region_verdict(P0, linear.exact_limit(P0).radius)
-    assert v["inside"] is None and "counterexample" not in v
+    v = ball_verdict(P0, linear.exact_limit(P0).radius)
+    assert v.inside is None and v.counterexample is None
     with pytest.raises(ValueError):
-        paper_regions.paper_region_verdict(P0, -1.0)
+        ball_verdict(P0, -1.0)
 
 
 # --- command and stage ----------------------------------------------------------------------------------
@@ -368,11 +373,11 @@ def test_batch_runs_agree_with_the_linear_prediction_and_the_certificates(report
     runs = sampling.batch_reaches(P0, pts)
     # Every run that reached u = 0 must start outside O_inf; every run that stayed clear of it (sampled margin
     # well above the RK4 sampling bound) inside. Borderline linear-grid cases are left out.
-    clear = ~uncertain & (runs["reached"] | (runs["margin"] > 10 * runs["sampling_error"]))
-    assert clear.sum() > 0.9 * len(pts) and 0 < runs["reached"].sum() < len(pts)
-    assert np.array_equal(runs["reached"][clear], ~inside[clear])
+    clear = ~uncertain & (runs.reached | (runs.margin > 10 * runs.sampling_error))
+    assert clear.sum() > 0.9 * len(pts) and 0 < runs.reached.sum() < len(pts)
+    assert np.array_equal(runs.reached[clear], ~inside[clear])
     checks = sampling.sampled_check(report, n_per_set=40)
     assert set(checks) == {r.name for r in report.results}
     for v in checks.values():
-        assert v["runs"] == 40 and v["reached"] == 0
-        assert v["min_margin"] > v["max_sampling_error"]  # type: ignore[operator]
+        assert v.runs == 40 and v.reached == 0
+        assert v.min_margin > v.max_sampling_error

@@ -18,7 +18,8 @@ from pvtol_sym.core.errors import InputError
 from pvtol_sym.core.params import Params, channel_matrix
 from pvtol_sym.dynamics import numeric
 from pvtol_sym.dynamics.laws import LAW_NAMES, named_law, printed_law
-from pvtol_sym.sim.simulate import replay_counterexample, settling_time, simulate, summarize
+from pvtol_sym.sim.replay import replay_counterexample
+from pvtol_sym.sim.simulate import settling_time, simulate, summarize
 from pvtol_sym.verify.section4 import paper_section4_observations
 
 from .conftest import run_cli
@@ -157,10 +158,13 @@ CX = {"initial_state": list(numeric.hover_state(P)), "reference": list(numeric.h
 
 
 def test_replay_counterexample_reaches_zero_thrust() -> None:
-    res = replay_counterexample(P, CX)
-    assert res.singular
-    assert res.t_singular == pytest.approx(_vertical_singular_time(-100.0), abs=1e-8)
-    assert res.t[-1] < 1.5 * 0.6 + 1.0
+    rep = replay_counterexample(P, CX)
+    assert rep.reached and rep.law == "corrected"
+    assert rep.t_fail == pytest.approx(_vertical_singular_time(-100.0), abs=1e-8)
+    assert rep.run.t[-1] < 1.5 * 0.6 + 1.0
+    # The record of a replay replays to the same failure time, whatever the output spacing.
+    again = replay_counterexample(P, {**rep.record("again"), "t_final": 3.0})
+    assert again.t_fail == pytest.approx(rep.t_fail, abs=1e-9)
 
 
 @pytest.mark.parametrize(
@@ -258,12 +262,15 @@ def test_cli_from_claim_uses_claims_module(monkeypatch: pytest.MonkeyPatch, caps
 
 
 def test_replay_uses_the_named_control_law() -> None:
-    # The real law table: eq87 as printed flies the paper's start into the singularity sooner than the
-    # corrected law does from the same start (which, from CX, also fails: CX is outside every region).
     printed = replay_counterexample(P, {**CX, "control": "eq87", "t_final": 2.0})
-    assert printed.singular
     via_arg = replay_counterexample(P, {**CX, "t_final": 2.0}, control=printed_law("eq87"))
-    np.testing.assert_array_equal(printed.states, via_arg.states)
+    assert printed.law == "eq87" and printed.reached
+    np.testing.assert_array_equal(printed.run.states, via_arg.run.states)
+    # With a lateral error the printed E^-1 entry (2,1) flies differently from the corrected law.
+    cx2 = {**CX, "reference": list(numeric.hover_reference(-1.0, 1.5)), "t_fail": None, "t_final": 5.0}
+    flown = replay_counterexample(P, {**cx2, "control": "eq87"}).run.states[-1]
+    corrected = replay_counterexample(P, cx2).run.states[-1]
+    assert np.max(np.abs(flown - corrected)) > 1e-3
     with pytest.raises(InputError, match="unknown control law 'eq99'"):
         replay_counterexample(P, {**CX, "control": "eq99"})
 

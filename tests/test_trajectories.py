@@ -100,38 +100,38 @@ def test_fit_decay_rate_recovers_a_known_exponential() -> None:
 @pytest.mark.parametrize("name", ["circle", "figure8"])
 def test_tracking_error_decays_at_slowest_pole_rate(name: str) -> None:
     st = tracking_study(P, name)
-    ff = st["with_feedforward"]
+    ff = st.with_feedforward
     rate = slowest_decay_rate(P.k_alt)
-    assert st["slowest_pole_rate"] == pytest.approx(rate)
+    assert st.slowest_pole_rate == pytest.approx(rate)
     # Exact linearisation: the flat error is exp(A_cl t) e0 up to the integrator (1e-10 tolerances).
-    assert ff["max_deviation_from_closed_form"] < 1e-7
+    assert ff.max_deviation_from_closed_form < 1e-7
     # The fitted rate over 4/alpha..14/alpha (15.4..53.9 s) is within 1 % of -max Re(pole) (the second
     # slowest pole, -0.37, still biases it by ~0.1 %), and equals the fit of the closed form itself to 1e-6.
-    assert ff["fitted_decay_rate"] == pytest.approx(rate, rel=1e-2)
-    assert ff["fitted_decay_rate"] == pytest.approx(ff["closed_form_fitted_decay_rate"], rel=1e-6)
-    assert ff["final_error_norm"] < 1e-5 * ff["initial_error_norm"]
+    assert ff.fitted_decay_rate == pytest.approx(rate, rel=1e-2)
+    assert ff.fitted_decay_rate == pytest.approx(ff.closed_form_fitted_decay_rate, rel=1e-6)
+    assert ff.final_error_norm < 1e-5 * ff.initial_error_norm
 
 
 @pytest.mark.parametrize("name", ["circle", "figure8"])
 def test_no_feedforward_leaves_predicted_steady_state_error(name: str) -> None:
     st = tracking_study(P, name)
-    nf = st["without_feedforward"]
-    pred = nf["predicted_steady_state_amplitude"]
+    nf = st.without_feedforward
+    pred = nf.predicted_steady_state_amplitude
     for ch in ("x", "z"):
         assert pred[ch] > 1e-2  # a real, visible error: the fourth derivative is not zero
         # Late window starts at 40 s, where the transient is exp(-0.26 * 40) ~ 3e-5 of its start (~2 m):
         # 1e-4 m absolute covers it.
-        assert nf["late_error_amplitude"][ch] == pytest.approx(pred[ch], abs=1e-4)
-    assert nf["max_late_deviation_from_steady_state"] < 1e-4
-    assert nf["max_deviation_from_linear_prediction"] < 1e-7
+        assert nf.late_error_amplitude[ch] == pytest.approx(pred[ch], abs=1e-4)
+    assert nf.max_late_deviation_from_steady_state < 1e-4
+    assert nf.max_deviation_from_linear_prediction < 1e-7
 
 
 def test_transition_exact_with_feedforward_not_without() -> None:
     st = tracking_study(P, "transition", t_final=20.0)
-    assert st["with_feedforward"]["initial_error_norm"] == 0.0
-    assert st["with_feedforward"]["max_deviation_from_closed_form"] < 1e-7
-    assert st["without_feedforward"]["max_position_error"] > 0.1
-    assert st["without_feedforward"]["max_deviation_from_linear_prediction"] < 1e-7
+    assert st.with_feedforward.initial_error_norm == 0.0
+    assert st.with_feedforward.max_deviation_from_closed_form < 1e-7
+    assert st.without_feedforward.max_position_error > 0.1
+    assert st.without_feedforward.max_deviation_from_linear_prediction < 1e-7
 
 
 def test_closed_form_error_matches_expm_fallback() -> None:

@@ -133,6 +133,7 @@ def _floats(text: str, n: int, name: str) -> list[float]:
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from pvtol_sym.sim import trajectories as tr
+    from pvtol_sym.sim.replay import replay_counterexample
 
     p = params_from_args(args)
     cx = None
@@ -140,7 +141,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         if args.from_claim is not None and args.counterexample is not None:
             raise InputError("give either --from-claim or --counterexample, not both")
         cx = _load_counterexample(p, args.from_claim, args.counterexample)
-        res = simulate.replay_counterexample(p, cx)
+        res = replay_counterexample(p, cx).run
         title = f"counterexample {cx.get('id', '')}".strip()
     else:
         sc = tr.scenario(args.scenario, p)

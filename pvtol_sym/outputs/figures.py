@@ -20,8 +20,9 @@ from pvtol_sym.core.io import atomic_write_text
 from pvtol_sym.core.params import Params
 from pvtol_sym.dynamics import numeric
 from pvtol_sym.outputs.style import new_figure, plot_style, save_figure
-from pvtol_sym.sim.simulate import SimResult, replay_counterexample, simulate, summarize
-from pvtol_sym.sim.tracking import tracking_study
+from pvtol_sym.sim.replay import replay_counterexample
+from pvtol_sym.sim.simulate import SimResult, simulate, summarize
+from pvtol_sym.sim.tracking import TrackingStudy, tracking_study
 from pvtol_sym.sim.trajectories import Trajectory, steady_state_error
 from pvtol_sym.verify.section4 import paper_section4_observations
 
@@ -142,7 +143,7 @@ def plot_overview(p: Params, res: SimResult, path: Path, title: str | None = Non
         return save_figure(fig, Path(path), dpi=66)
 
 
-def plot_tracking(p: Params, studies: Mapping[str, Mapping[str, Any]], out_dir: Path) -> list[Path]:
+def plot_tracking(p: Params, studies: Mapping[str, TrackingStudy], out_dir: Path) -> list[Path]:
     """``tracking_error_decay.png`` (Theorem 2 rate and the missing feed-forward) and ``tracking_paths.png``."""
     out_dir = Path(out_dir)
     paths = []
@@ -151,30 +152,30 @@ def plot_tracking(p: Params, studies: Mapping[str, Mapping[str, Any]], out_dir: 
         ax, ax2 = axes[0]
         rate = None
         for i, (name, st) in enumerate(studies.items()):
-            run: SimResult = st["_runs"]["feedforward"]
+            run: SimResult = st.run_feedforward
             e = np.linalg.norm(run.error, axis=1)
             if e[0] == 0:
                 continue
-            rate = st["slowest_pole_rate"]
-            fitted = st["with_feedforward"]["fitted_decay_rate"]
+            rate = st.slowest_pole_rate
+            fitted = st.with_feedforward.fitted_decay_rate
             label = f"{name}" + (f" (fitted rate {fitted:.4f} 1/s)" if fitted is not None else "")
             ax.semilogy(run.t, e, f"C{i}-", label=label)
         if rate is not None:
-            tt = np.linspace(0.0, max(st["t_final"] for st in studies.values()), 200)
+            tt = np.linspace(0.0, max(st.t_final for st in studies.values()), 200)
             ax.semilogy(tt, 2.0 * np.exp(-rate * tt), "k--", lw=1.0, label=f"exp(-{rate:.4f} t): slowest pole")
         ax.set_xlabel("time t [s]")
         ax.set_ylabel("flat tracking error ||xi - xi_d|| (mixed units)")
         ax.set_title("With feed-forward: error decays at the slowest pole's rate")
         ax.legend(loc="lower left")
         for i, (name, st) in enumerate(studies.items()):
-            run = st["_runs"]["no_feedforward"]
+            run = st.run_no_feedforward
             ep = np.hypot(run.error[:, 0], run.error[:, 1])
             ax2.semilogy(run.t, np.maximum(ep, 1e-12), f"C{i}-", label=f"{name}, no feed-forward")
-            amp = st["without_feedforward"]["predicted_steady_state_amplitude"]
+            amp = st.without_feedforward.predicted_steady_state_amplitude
             if (amp["x"] > 0 or amp["z"] > 0) and isinstance(run.reference, Trajectory):
                 pred = steady_state_error(p, run.reference, run.t)
                 ax2.semilogy(run.t, np.hypot(pred[:, 0], pred[:, 1]), "k:", lw=1.0)
-            ff = st["_runs"]["feedforward"]
+            ff = st.run_feedforward
             ax2.semilogy(ff.t, np.maximum(np.hypot(ff.error[:, 0], ff.error[:, 1]), 1e-12), f"C{i}--", lw=0.8)
         ax2.plot([], [], "k:", label="predicted steady state (transfer function)")
         ax2.set_xlabel("time t [s]")
@@ -189,8 +190,8 @@ def plot_tracking(p: Params, studies: Mapping[str, Mapping[str, Any]], out_dir: 
             if name not in studies:
                 ax.set_visible(False)
                 continue
-            ff = studies[name]["_runs"]["feedforward"]
-            nf = studies[name]["_runs"]["no_feedforward"]
+            ff = studies[name].run_feedforward
+            nf = studies[name].run_no_feedforward
             ax.plot(ff.refs[:, 0], ff.refs[:, 1], "k:", lw=1.2, label="reference")
             ax.plot(ff.states[:, 0], ff.states[:, 2], "C0-", lw=1.0, label="flown, feed-forward")
             ax.plot(nf.states[:, 0], nf.states[:, 2], "C3-", lw=0.8, alpha=0.8, label="flown, no feed-forward")
@@ -232,29 +233,18 @@ def plot_counterexample(p: Params, cx: Mapping[str, Any], result: SimResult, pat
         return save_figure(fig, Path(path))
 
 
-def _clean(obj: Any) -> Any:
-    """Drop private keys (the SimResults) and make numpy scalars plain, for JSON."""
-    if isinstance(obj, Mapping):
-        return {k: _clean(v) for k, v in obj.items() if not str(k).startswith("_")}
-    if isinstance(obj, list | tuple):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.generic):
-        return obj.item()
-    return obj
-
-
 #: Claims whose counterexamples are drawn by ``pvtol-sym all`` (the others share these starts or start at u = 0).
 COUNTEREXAMPLE_FIGURES = ("thm3", "thm4", "eq87")
 
 
 def simulation_summary(
-    p: Params, res: SimResult, studies: Mapping[str, Mapping[str, Any]]
+    p: Params, res: SimResult, studies: Mapping[str, TrackingStudy]
 ) -> dict[str, Any]:
     """Numbers behind the figures: the paper run's summary, the Section 4 observations, the tracking study."""
     return {
         "paper_scenario": summarize(res),
         "section4_observations": paper_section4_observations(p, res),
-        "tracking": {name: _clean(st) for name, st in studies.items()},
+        "tracking": {name: st.as_json() for name, st in studies.items()},
     }
 
 
@@ -267,7 +257,7 @@ def _counterexample_figures(p: Params, folder: Path) -> list[Path]:
         cx = c.counterexample
         if not cx or c.id not in COUNTEREXAMPLE_FIGURES:
             continue
-        res = replay_counterexample(p, cx)
+        res = replay_counterexample(p, cx).run
         paths.append(plot_counterexample(p, {"id": c.id, **cx}, res, folder / f"counterexample_{c.id}.png"))
     return paths
 

@@ -111,10 +111,10 @@ def write_figures(rep: RegionReport, slices: Mapping[str, PlaneSlice], folder: P
     folder.mkdir(parents=True, exist_ok=True)
     p = rep.params
     mark = None
-    ce = rep.verdicts.get("eq76", {}).get("counterexample")
-    if isinstance(ce, dict):
+    v76 = rep.verdicts.get("eq76")
+    if v76 is not None and v76.counterexample is not None:
         worst = slices["region_worst_slice"]
-        e0 = np.asarray(ce["e0"])
+        e0 = np.asarray(v76.counterexample.e0)
         mark = np.array([e0 @ worst.u1, e0 @ worst.u2])
     with plot_style(None):
         return [

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -31,10 +32,11 @@ def write_stage(p: Params, out: Path) -> str:
             # What was checked, for the reader; check-certificate ignores it and re-derives everything.
             certificates.write(folder / f"{r.name}.json", {**r.cert, "checked": r.check.as_dict()})
     summary = rep.as_json()
+    checks = sampled_check(rep)
     summary["sampled_runs"] = {
         "method": "RK4 batch simulator (pvtol_sym.sim.batch), 25 s, dt 0.01 s, starts at 0.999 x the boundary of each "
         "certified set in uniformly random directions, x channel at rest, set-point (-1, 1.5) m",
-        "per_set": (checks := sampled_check(rep)),
+        "per_set": {name: asdict(c) for name, c in checks.items()},
     }
     write_json(folder / "summary.json", _round_floats(summary))
     slices = {name: plane_slice(rep, *spec) for name, spec in region_figures.plane_specs(rep).items()}
@@ -42,8 +44,8 @@ def write_stage(p: Params, out: Path) -> str:
     best = rep.best()
     quad = rep.best_quadratic()
     n_ok = sum(r.verified for r in rep.results)
-    n_runs = sum(int(v["runs"]) for v in checks.values())  # type: ignore[call-overload]
-    n_bad = sum(int(v["reached"]) for v in checks.values())  # type: ignore[call-overload]
+    n_runs = sum(c.runs for c in checks.values())
+    n_bad = sum(c.reached for c in checks.values())
     return (
         f"{n_runs} boundary runs, {n_bad} reached u_min; "
         f"{n_ok}/{len(rep.results)} certificates verified; best {best.name if best else '-'} "

@@ -28,6 +28,7 @@ import numpy.typing as npt
 from pvtol_sym.core.errors import InputError, SolverError
 from pvtol_sym.core.params import Params
 from pvtol_sym.regions import certificates, linear
+from pvtol_sym.regions.ball import BallVerdict
 from pvtol_sym.regions.certificates import extent, members
 from pvtol_sym.regions.sdp import check_decay, lyapunov_p, sdp_quadratic
 
@@ -73,7 +74,7 @@ class RegionReport:
     limit: linear.ExactLimit
     results: list[Certified] = field(default_factory=list)
     #: Verdicts on the paper's regions, filled by :func:`pvtol_sym.verify.paper_regions.attach_verdicts`.
-    verdicts: dict[str, dict[str, object]] = field(default_factory=dict)
+    verdicts: dict[str, BallVerdict] = field(default_factory=dict)
     #: The radii the paper claims (76), (82), filled with the verdicts.
     claim_radii: dict[str, float] = field(default_factory=dict)
     volume_box: list[float] = field(default_factory=list)
@@ -126,7 +127,7 @@ class RegionReport:
             "exact_limit": self.limit.as_dict(),
             "paper_claim_radius": self.claim_radii.get("eq76"),
             "paper_claim_radius_eq82": self.claim_radii.get("eq82"),
-            "paper_verdicts": self.verdicts,
+            "paper_verdicts": {k: v.as_json() for k, v in self.verdicts.items()},
             "volume_estimate": {
                 "method": "Monte Carlo, uniform samples in the box |e_i| <= half_widths[i]; ratio = "
                 "(samples in the certified set) / (samples in O_inf); O_inf membership on a time grid",
@@ -154,13 +155,12 @@ class RegionReport:
         if self.union_volume_ratio is not None:
             lines.append(f"union of the certified sets: volume ratio {self.union_volume_ratio:.3f} (in the box)")
         for name, v in self.verdicts.items():
-            word = {True: "holds", False: "FAILS", None: "undecided (radius within the bracket of r*)"}[v["inside"]]  # type: ignore[index]
+            word = {True: "holds", False: "FAILS", None: "undecided (radius within the bracket of r*)"}[v.inside]
             extra = ""
-            if v["inside"] is False:
-                ce = v["counterexample"]
-                assert isinstance(ce, dict)
-                extra = f"; counterexample |e0| = {ce['norm']:.4f} reaches u = u_min at t = {ce['t_violation']:.4f} s"
-            lines.append(f"paper {name}: ball radius {v['radius']:.4g} = {v['ratio']:.4f} r*: {word}{extra}")
+            if v.counterexample is not None:
+                ce = v.counterexample
+                extra = f"; counterexample |e0| = {ce.norm:.4f} reaches u = u_min at t = {ce.t_violation:.4f} s"
+            lines.append(f"paper {name}: ball radius {v.radius:.4g} = {v.ratio:.4f} r*: {word}{extra}")
         lines.append("physical meaning (hover set-point, theta(0) = 0, other errors zero): exact limit | certified")
         for row in physical_table(self):
             lim, cer = row["exact_limit"], row["certified"]

@@ -17,7 +17,9 @@ from pvtol_sym.regions.certificates import extent, values
 Array = npt.NDArray[np.float64]
 
 __all__ = [
+    "BatchReach",
     "PlaneSlice",
+    "SetCheck",
     "batch_reaches",
     "plane_slice",
     "sampled_check",
@@ -26,7 +28,26 @@ __all__ = [
 # --- sampled nonlinear runs ----------------------------------------------------------------------------
 
 
-def batch_reaches(p: Params, e0: npt.ArrayLike, u_min: float = 0.0, t_final: float = 25.0) -> dict[str, Array]:
+@dataclass(frozen=True)
+class BatchReach:
+    """Per start: whether the run reached ``u_min``, its sampled margin, and the batch's sampling-error bound."""
+
+    reached: npt.NDArray[np.bool_]
+    margin: Array
+    sampling_error: Array
+
+
+@dataclass(frozen=True)
+class SetCheck:
+    """The sampled boundary check of one certified set (none of the runs may reach ``u_min``)."""
+
+    runs: int
+    reached: int
+    min_margin: float
+    max_sampling_error: float
+
+
+def batch_reaches(p: Params, e0: npt.ArrayLike, u_min: float = 0.0, t_final: float = 25.0) -> BatchReach:
     """Fly altitude errors ``(N, 4)`` (x channel at rest, the paper's set-point) with the RK4 batch simulator.
 
     ``reached`` means the run hit the singularity or its sampled ``z'' + g = u cos(theta)/m`` went to
@@ -42,21 +63,18 @@ def batch_reaches(p: Params, e0: npt.ArrayLike, u_min: float = 0.0, t_final: flo
     s0 = numeric.hover_initial_state(p, e0, x_d=x_d, z_d=z_d)
     res = simulate_batch(p, s0, hover_reference(x_d, z_d), t_final, progress=False)
     margin = res.min_vertical_accel - u_min / p.m
-    return {
-        "reached": np.asarray(res.singular | (margin <= 0), dtype=bool),
-        "margin": margin,
-        "sampling_error": res.min_vertical_accel_sampling_error,
-    }
+    return BatchReach(np.asarray(res.singular | (margin <= 0), dtype=bool), margin,
+                      res.min_vertical_accel_sampling_error)
 
 
-def sampled_check(rep: RegionReport, n_per_set: int = 200, seed: int = 7) -> dict[str, dict[str, object]]:
+def sampled_check(rep: RegionReport, n_per_set: int = 200, seed: int = 7) -> dict[str, SetCheck]:
     """Nonlinear batch runs from the boundaries of the certified sets (scaled by 0.999): none may reach u_min.
 
     Directions are uniform on the unit sphere; each start is 0.999 x the set's extent in that direction, the
-    hardest starts a set contains. Returns per set ``{"runs", "reached", "min_margin", "max_sampling_error"}``.
+    hardest starts a set contains. Returns a :class:`SetCheck` per verified set.
     """
     rng = np.random.default_rng(seed)
-    out: dict[str, dict[str, object]] = {}
+    out: dict[str, SetCheck] = {}
     for r in rep.results:
         if not r.verified:
             continue
@@ -65,12 +83,8 @@ def sampled_check(rep: RegionReport, n_per_set: int = 200, seed: int = 7) -> dic
         ext = np.array([extent(r.cert, di) for di in d])
         ok = np.isfinite(ext)
         runs = batch_reaches(rep.params, 0.999 * ext[ok, None] * d[ok], rep.u_min)
-        out[r.name] = {
-            "runs": int(np.count_nonzero(ok)),
-            "reached": int(np.count_nonzero(runs["reached"])),
-            "min_margin": float(np.min(runs["margin"])),
-            "max_sampling_error": float(np.max(runs["sampling_error"])),
-        }
+        out[r.name] = SetCheck(int(np.count_nonzero(ok)), int(np.count_nonzero(runs.reached)),
+                               float(np.min(runs.margin)), float(np.max(runs.sampling_error)))
     return out
 
 
@@ -105,5 +119,5 @@ def plane_slice(
     rng = np.random.default_rng(seed)
     samp = rng.uniform(-half, half, size=(n_runs, 2))
     spts = samp[:, :1] * u1 + samp[:, 1:] * u2
-    safe = np.logical_not(batch_reaches(rep.params, spts, rep.u_min)["reached"])
+    safe = np.logical_not(batch_reaches(rep.params, spts, rep.u_min).reached)
     return PlaneSlice(u1, u2, s, inside.reshape(g1.shape), vals, samp, safe)

@@ -5,15 +5,14 @@ non-stiff, and these tolerances keep the flat-coordinate error of the paper's sc
 anything the claims compare). A terminal event stops the run when the thrust magnitude falls to ``u_eps``:
 past that the feedback divides by a vanishing ``u`` and a solver would return garbage, not a trajectory.
 
-Besides the integrator this module holds the run summaries (:func:`summarize`, :func:`settling_time`), the
-counterexample replay (:func:`replay_counterexample`) and the computed comparison with what the paper's
-Section 4 text says about its figures (:func:`paper_section4_observations`).
+Besides the integrator this module holds the run summaries (:func:`summarize`, :func:`settling_time`);
+the replays of counterexamples are in :mod:`pvtol_sym.sim.replay`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -25,7 +24,6 @@ from scipy.optimize import brentq
 from pvtol_sym.core.errors import InputError
 from pvtol_sym.core.params import Params
 from pvtol_sym.dynamics import numeric
-from pvtol_sym.dynamics.laws import LAW_NAMES, Law, named_law
 
 __all__ = [
     "ATOL",
@@ -36,7 +34,6 @@ __all__ = [
     "Reference",
     "SimResult",
     "constant_reference",
-    "replay_counterexample",
     "settling_time",
     "simulate",
     "summarize",
@@ -368,69 +365,3 @@ def summarize(res: SimResult) -> dict[str, Any]:
         "status": res.status,
         "feedforward": res.feedforward,
     }
-
-
-# --- counterexamples ------------------------------------------------------------------------------------
-
-
-def _vector(cx: Mapping[str, Any], key: str, n: int) -> Array:
-    if key not in cx:
-        raise InputError(f"counterexample has no {key!r} entry")
-    try:
-        v = np.asarray(cx[key], dtype=float)
-    except (TypeError, ValueError):
-        raise InputError(f"counterexample {key!r} is not a list of numbers") from None
-    if v.shape != (n,) or not np.all(np.isfinite(v)):
-        raise InputError(f"counterexample {key!r} must be {n} finite numbers, got shape {v.shape}")
-    return v
-
-
-def _law_from_name(name: object) -> Law | None:
-    """``None`` for the corrected law; a printed law (:mod:`pvtol_sym.dynamics.laws`) otherwise."""
-    if name is None:
-        return None
-    try:
-        return named_law(str(name))
-    except InputError:
-        raise InputError(
-            f"counterexample names an unknown control law {name!r} (known: {', '.join(LAW_NAMES)})"
-        ) from None
-
-
-def replay_counterexample(
-    p: Params,
-    cx: Mapping[str, Any],
-    *,
-    dt: float | None = None,
-    control: Callable[[Params, Array, Array], Array] | None = None,
-) -> SimResult:
-    """Fly a claim's counterexample: ``{"initial_state": 8, "reference": 10, "t_fail": s}``.
-
-    Optional keys: ``"t_final"`` (default ``1.5 t_fail + 1`` s, or 25 s without ``t_fail``),
-    ``"feedforward"`` (default true; irrelevant for a constant reference) and ``"control"`` (``"corrected"``,
-    the default, or a name of :data:`pvtol_sym.dynamics.laws.LAW_NAMES`; an explicit
-    ``control`` argument takes precedence). The run is expected to stop at the singularity near ``t_fail``;
-    the caller compares.
-    """
-    if not isinstance(cx, Mapping):
-        raise InputError("counterexample must be a mapping with initial_state, reference and t_fail")
-    s0 = _vector(cx, "initial_state", 8)
-    r = _vector(cx, "reference", 10)
-    t_fail = cx.get("t_fail")
-    if t_fail is not None:
-        try:
-            t_fail = float(t_fail)
-        except (TypeError, ValueError):
-            raise InputError(f"counterexample t_fail must be a number, got {t_fail!r}") from None
-        if not math.isfinite(t_fail) or t_fail < 0:
-            raise InputError(f"counterexample t_fail must be a non-negative time, got {t_fail!r}")
-    t_final = cx.get("t_final")
-    if t_final is None:
-        t_final = 25.0 if t_fail is None else 1.5 * t_fail + 1.0
-    try:
-        t_final = float(t_final)
-    except (TypeError, ValueError):
-        raise InputError(f"counterexample t_final must be a number, got {t_final!r}") from None
-    law = control if control is not None else _law_from_name(cx.get("control"))
-    step = dt if dt is not None else min(0.01, t_final / 1000)
-    return simulate(p, s0, r, t_final, dt=step, feedforward=bool(cx.get("feedforward", True)), control=law)

@@ -19,6 +19,7 @@ from pvtol_sym.core import exact
 from pvtol_sym.core.params import PAPER_GAINS, Params
 from pvtol_sym.dynamics import numeric
 from pvtol_sym.dynamics.laws import printed_law
+from pvtol_sym.sim.replay import replay_record
 from pvtol_sym.sim.simulate import simulate
 from pvtol_sym.symbolic.derivation import derive, equilibrium
 from pvtol_sym.symbolic.equations import compare_equation, equal, latex, parse_printed
@@ -26,7 +27,6 @@ from pvtol_sym.symbolic.model import GAIN_SYMBOLS, STATE, J, g, m
 from pvtol_sym.symbolic.paper import PrintedEquation, equation_number, printed_equations
 from pvtol_sym.verify.record import STATUSES, Claim, equation_claim, format_poles, report_json, summary_table
 from pvtol_sym.verify.region_claims import eq80_claim, reference_claim, region_claims, translation_claim
-from pvtol_sym.verify.replay import replay_record
 
 __all__ = [
     "STATUSES",

@@ -14,13 +14,13 @@ import sympy as sp
 from pvtol_sym.core.params import Params
 from pvtol_sym.dynamics import numeric
 from pvtol_sym.regions import linear
+from pvtol_sym.regions.ball import ball_verdict
+from pvtol_sym.sim.replay import replay_record
 from pvtol_sym.sim.simulate import simulate
 from pvtol_sym.symbolic.derivation import derive
 from pvtol_sym.symbolic.model import g, m
 from pvtol_sym.symbolic.paper import PrintedEquation
-from pvtol_sym.verify import paper_regions
 from pvtol_sym.verify.record import Claim, equation_claim, format_poles
-from pvtol_sym.verify.replay import replay_record
 
 __all__ = ["eq80_claim", "reference_claim", "region_claims", "translation_claim"]
 
@@ -69,23 +69,23 @@ def region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> li
             f"({radius / exact_radius:.4g} x the limit)"
             + (" at the paper's hover reference." if thm == "thm4" else ".")
         )
-        verdict = paper_regions.paper_region_verdict(p, radius)
+        verdict = ball_verdict(p, radius)
         cx = None
         refuted = False
-        if verdict["inside"] is False:
-            ce = verdict["counterexample"]
-            assert isinstance(ce, dict)
-            e0 = np.array(ce["e0"], dtype=float)
+        if verdict.inside is False:
+            ce = verdict.counterexample
+            assert ce is not None
+            e0 = np.array(ce.e0, dtype=float)
             s0 = numeric.hover_initial_state(p, e0, x_d=float(ref[0]), z_d=float(ref[1]))
-            t_lin = ce["t_violation"]
+            t_lin = ce.t_violation
             cx = replay_record(p, s0, ref, 25.0, "corrected",
-                                 f"initial altitude error {np.round(e0, 6).tolist()} (norm {ce['norm']:.6g} < "
+                                 f"initial altitude error {np.round(e0, 6).tolist()} (norm {ce.norm:.6g} < "
                                  f"{radius:.6g}), translation at rest, theta(0) = 0; the linear error dynamics reach "
                                  f"z'' = -g at t = {t_lin:.6g} s")
             refuted = bool(cx["singularity_reached"])
             detail = (
-                f"{limit} Counterexample found by maximising the overshoot over the starts of norm {ce['norm']:.6g} "
-                f"that are upright with u(0) > 0 (pvtol_sym.verify.paper_regions.paper_region_verdict); replayed in "
+                f"{limit} Counterexample found by maximising the overshoot over the starts of norm {ce.norm:.6g} "
+                f"that are upright with u(0) > 0 (pvtol_sym.regions.ball.ball_verdict); replayed in "
                 f"the nonlinear closed loop (control law {law_eq} in its corrected form): "
                 + (f"the thrust reaches the singularity at t = {cx['t_fail']} s (linear prediction {t_lin:.6g} s)."
                    if refuted else "the thrust did not reach the singularity in 25 s.")
@@ -93,7 +93,7 @@ def region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> li
                   " ||e_0||, not by ||e_0||, so the norm of the error can grow."
             )
             status = "refuted" if refuted else "unverified"
-        elif verdict["inside"] is True:
+        elif verdict.inside is True:
             detail = f"{limit} Every trajectory from the claimed ball keeps the thrust positive for these gains."
             status = "confirmed"
         else:
