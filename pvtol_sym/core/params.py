@@ -19,6 +19,7 @@ __all__ = [
     "Params",
     "channel_matrix",
     "channel_poles",
+    "format_poles",
     "parse_gains",
 ]
 
@@ -54,7 +55,7 @@ def _hurwitz(gains: Sequence[float]) -> bool:
     return k1 > 0 and k2 > 0 and k3 > 0 and k4 > 0 and k4 * k3 > k2 and k2 * (k4 * k3 - k2) > k4 * k4 * k1
 
 
-def _format_poles(poles: npt.NDArray[np.complex128]) -> str:
+def format_poles(poles: npt.NDArray[np.complex128]) -> str:
     parts = []
     for p in poles:
         if abs(p.imag) < 1e-12:
@@ -90,7 +91,7 @@ def _check_gains(name: str, gains: Sequence[float]) -> tuple[float, float, float
     if not _hurwitz(out):
         raise InputError(
             f"{name} = {','.join(f'{g:g}' for g in out)} does not stabilise the channel: "
-            f"closed-loop poles {_format_poles(channel_poles(out))}"
+            f"closed-loop poles {format_poles(channel_poles(out))}"
         )
     return (out[0], out[1], out[2], out[3])
 

@@ -17,13 +17,13 @@ import numpy.typing as npt
 from matplotlib.axes import Axes
 
 from pvtol_sym.core.io import atomic_write_text
-from pvtol_sym.core.params import Params
+from pvtol_sym.core.params import PAPER_SET_POINT, Params
 from pvtol_sym.dynamics import numeric
 from pvtol_sym.outputs.style import new_figure, plot_style, save_figure
 from pvtol_sym.sim.replay import replay_counterexample
 from pvtol_sym.sim.simulate import SimResult, simulate, summarize
 from pvtol_sym.sim.tracking import TrackingStudy, tracking_study
-from pvtol_sym.sim.trajectories import Trajectory, steady_state_error
+from pvtol_sym.sim.trajectories import SCENARIOS, Trajectory, steady_state_error
 from pvtol_sym.verify.section4 import paper_section4_observations
 
 __all__ = [
@@ -51,7 +51,7 @@ PAPER_FIGURES: dict[str, tuple[int, str]] = {
     "fig9_thrust_second_derivative": (9, "PVTOL thrust second derivative"),
 }
 
-TRACKING_SCENARIOS = ("paper", "circle", "figure8", "transition")
+TRACKING_SCENARIOS = tuple(SCENARIOS)
 
 
 def _series(res: SimResult) -> dict[str, list[tuple[Array, str, str]]]:
@@ -266,7 +266,7 @@ def write_figures(p: Params, out: Path, scenarios: Sequence[str] = TRACKING_SCEN
     """Stage ``figures`` of ``pvtol-sym all``: everything under ``out/figures/``; returns a summary line."""
     folder = Path(out) / "figures"
     folder.mkdir(parents=True, exist_ok=True)
-    res = simulate(p, numeric.hover_state(p), numeric.hover_reference(-1.0, 1.5), 25.0, dt=0.01)
+    res = simulate(p, numeric.hover_state(p), numeric.hover_reference(*PAPER_SET_POINT), 25.0, dt=0.01)
     paths = plot_paper_figures(p, res, folder)
     paths.append(plot_overview(p, res, folder / "overview.png"))
     studies = {name: tracking_study(p, name) for name in scenarios}

@@ -24,7 +24,7 @@ import numpy.typing as npt
 import scipy.linalg as sla
 
 from pvtol_sym.core.errors import InputError
-from pvtol_sym.core.params import Params, channel_matrix
+from pvtol_sym.core.params import PAPER_SET_POINT, Params, channel_matrix
 from pvtol_sym.dynamics import numeric
 
 __all__ = [
@@ -208,7 +208,7 @@ class Transition(Trajectory):
     """Rest-to-rest point-to-point move along a straight line with the degree-9 smoothstep profile."""
 
     start: tuple[float, float] = (0.0, 0.0)
-    end: tuple[float, float] = (-1.0, 1.5)
+    end: tuple[float, float] = PAPER_SET_POINT
     t_start: float = 1.0
     duration: float = 6.0
     name: str = "transition"
@@ -261,7 +261,7 @@ def _paper(p: Params) -> Scenario:
     return Scenario(
         "paper",
         "Section 4: start hovering at the origin (u = m g), step to x_d = -1 m, z_d = 1.5 m",
-        SetPoint(-1.0, 1.5),
+        SetPoint(*PAPER_SET_POINT),
         numeric.hover_state(p),
         25.0,
     )

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from pvtol_sym.core.params import format_poles
 from pvtol_sym.symbolic.paper import PrintedEquation
 
 __all__ = [
@@ -44,10 +45,6 @@ class Claim:
             "id": self.id, "kind": self.kind, "status": self.status, "printed": self.printed,
             "derived": self.derived, "detail": self.detail, "counterexample": self.counterexample,
         }
-
-
-def format_poles(poles: npt.NDArray[np.complex128]) -> str:
-    return ", ".join(f"{z.real:.6g}" if abs(z.imag) < 1e-12 else f"{z.real:.6g}{z.imag:+.6g}j" for z in poles)
 
 
 def equation_claim(c_eq: PrintedEquation, status: str, derived: str, detail: str,
