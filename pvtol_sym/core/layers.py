@@ -153,13 +153,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(_dot(edges, by_module))
     else:
         key = (lambda m: m) if by_module else (lambda m: layer_of(m) or "(top level)")
-        graph: dict[str, set[str]] = {}
+        graph: dict[str, set[str]] = {key(m): set() for m in modules()}
         for e in edges:
             if key(e.source) != key(e.target):
-                graph.setdefault(key(e.source), set()).add(key(e.target))
+                graph[key(e.source)].add(key(e.target))
         order = sorted(graph, key=lambda n: (LAYERS.get(n if not by_module else layer_of(n), 7), n))
         for n in order:
-            print(f"{n} -> {', '.join(sorted(graph[n]))}")
+            print(f"{n} -> {', '.join(sorted(graph[n])) or '(nothing of the package)'}")
     found = problems()
     for p in found:
         print(p, file=sys.stderr)
