@@ -357,3 +357,36 @@ def derivation_reference(params: Array, state: Array, ref: Array, inp: Array) ->
             vals = fn(*cols)
         out[key] = np.column_stack([np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in vals])
     return out
+
+
+# ------------------------------------------------------------------------------------------- harness runs
+
+
+def harness_records(n_vehicles: int, per_vehicle: int, seed: int, *, float_build: bool = False) -> Array:
+    """(N, 32) records for ``tests/c/harness.c``: seeded random samples followed by :func:`edge_records`.
+
+    For the float build the values are rounded to float first (an out-of-range double -> float conversion
+    is itself undefined behaviour in C).
+    """
+    smp = random_samples(n_vehicles, per_vehicle, seed=seed)
+    rec = np.vstack([np.column_stack([smp.params, smp.state, smp.ref, smp.inp]), edge_records()])
+    if float_build:
+        with np.errstate(over="ignore"):
+            rec = rec.astype(np.float32).astype(np.float64)
+    return rec
+
+
+def run_harness(exe: Path, rec: Array, tmp: Path, wrapper: list[str] | None = None) -> Array:
+    """Run a harness build (optionally under ``wrapper``, e.g. valgrind or qemu) on ``rec``: (N, 21) results.
+
+    Columns: the three return codes, out[2], xi[8], dstate[8] (outputs pre-filled with :data:`SENTINEL`).
+    """
+    data = np.concatenate([[float(len(rec)), SENTINEL], rec.ravel()]).astype("<f8")
+    infile = tmp / "in.bin"
+    infile.write_bytes(data.tobytes())
+    with open(infile, "rb") as fin:
+        proc = subprocess.run([*(wrapper or []), str(exe)], stdin=fin, capture_output=True, check=False)
+    assert proc.returncode == 0, proc.stderr.decode(errors="replace")[-4000:]
+    out = np.frombuffer(proc.stdout, dtype="<f8")
+    assert out.size == 21 * len(rec)
+    return out.reshape(len(rec), 21)

@@ -42,7 +42,8 @@ def _hw_controller(c: cs.CLib, rec: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 def test_handwritten_baseline_is_the_same_law_with_the_same_guards(tmp_path: Path) -> None:
     src = tmp_path / "c"
     codegen.write_library(Params(), src)
-    c = cs.build_and_load(src, tmp_path, extra_sources=(bench.bench_sources() / "handwritten_controller.c",))
+    hw = bench.bench_sources(tmp_path / "bench_c") / "handwritten_controller.c"
+    c = cs.build_and_load(src, tmp_path, extra_sources=(hw,))
     smp = cs.random_samples(40, 500, seed=5)
     rand = np.column_stack([smp.params, smp.state, smp.ref, smp.inp])
     rec = np.vstack([rand, cs.edge_records()])

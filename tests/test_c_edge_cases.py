@@ -1,7 +1,7 @@
 """Return codes and untouched outputs of the C library at the edges: the singularity, NaN, infinity, extremes.
 
 Runs against both the double and the float build. Precedence of the codes (docs/c-api.md): NULL pointer or
-bad m, J, g or u_eps < 0 -> PVTOL_ERR_PARAM; else a NaN/inf anywhere in the inputs -> PVTOL_ERR_NONFINITE;
+m, J, g not positive normal numbers or u_eps < 0 -> PVTOL_ERR_PARAM; else a NaN/inf anywhere in the inputs -> PVTOL_ERR_NONFINITE;
 else |u| <= u_eps (controller only) -> PVTOL_ERR_SINGULAR; else a non-finite result -> PVTOL_ERR_NONFINITE.
 """
 
@@ -71,7 +71,7 @@ def test_base_case_succeeds(lib: cs.CLib) -> None:
 
 def _expected_param_code(index: int, value: float) -> int:
     if index <= 2:
-        return PARAM  # m, J, g: NaN and inf are "not positive and finite"
+        return PARAM  # m, J, g: NaN and inf are not positive normal numbers
     if index == 11 and value < 0:
         return PARAM  # u_eps = -inf
     return NONFINITE
@@ -109,6 +109,21 @@ def test_non_positive_parameters(lib: cs.CLib, index: int, value: float) -> None
     for k, (code, out) in call1(lib, params, BASE_STATE, BASE_REF, BASE_INP).items():
         assert code == PARAM, k
         assert_untouched(lib, out)
+
+
+@pytest.mark.parametrize("index", [0, 1, 2], ids=["m", "J", "g"])
+def test_subnormal_parameters(lib: cs.CLib, index: int) -> None:
+    # The kernels multiply by 1/m and 1/J, which would overflow for a subnormal m or J: rejected, like zero.
+    tiny = float(np.finfo(lib.real).tiny)
+    for value in (tiny / 2, tiny / 2**20, float(np.nextafter(lib.real(tiny), lib.real(0)))):
+        params = BASE_PARAMS.copy()
+        params[index] = value
+        for k, (code, out) in call1(lib, params, BASE_STATE, BASE_REF, BASE_INP).items():
+            assert code == PARAM, (k, value)
+            assert_untouched(lib, out)
+    params = BASE_PARAMS.copy()
+    params[index] = tiny  # the smallest normal number is accepted (the results may overflow: NONFINITE)
+    assert all(code in (OK, NONFINITE) for code, _ in call1(lib, params, BASE_STATE, BASE_REF, BASE_INP).values())
 
 
 def test_u_eps_bounds(lib: cs.CLib) -> None:
@@ -225,7 +240,9 @@ def test_thrust_at_and_near_u_eps(libs: dict[str, cs.CLib], u_eps: float, steps:
 
 
 finite = st.floats(allow_nan=False, allow_infinity=False)
-positive = st.floats(min_value=5e-324, max_value=1.7e308, allow_nan=False, allow_infinity=False)
+# m, J, g must be normal numbers (a subnormal one is PVTOL_ERR_PARAM: test_subnormal_parameters).
+positive = st.floats(min_value=float(np.finfo(np.float64).tiny), max_value=1.7e308, allow_nan=False,
+                     allow_infinity=False)
 
 
 @settings(max_examples=400, deadline=None)

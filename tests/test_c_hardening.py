@@ -31,25 +31,11 @@ except Exception:  # pragma: no cover - CI has gcc
 
 
 def _records(float_build: bool) -> np.ndarray:
-    smp = cs.random_samples(200, 500, seed=20261214)
-    rand = np.column_stack([smp.params, smp.state, smp.ref, smp.inp])
-    rec = np.vstack([rand, cs.edge_records()])
-    if float_build:  # values a float can hold (an out-of-range double -> float conversion is itself UB)
-        with np.errstate(over="ignore"):
-            rec = rec.astype(np.float32).astype(np.float64)
-    return rec
+    return cs.harness_records(200, 500, seed=20261214, float_build=float_build)
 
 
 def _run_harness(exe: Path, rec: np.ndarray, tmp: Path, wrapper: list[str] | None = None) -> np.ndarray:
-    data = np.concatenate([[float(len(rec)), cs.SENTINEL], rec.ravel()]).astype("<f8")
-    infile = tmp / "in.bin"
-    infile.write_bytes(data.tobytes())
-    with open(infile, "rb") as fin:
-        proc = subprocess.run([*(wrapper or []), str(exe)], stdin=fin, capture_output=True, check=False)
-    assert proc.returncode == 0, proc.stderr.decode(errors="replace")[-4000:]
-    out = np.frombuffer(proc.stdout, dtype="<f8")
-    assert out.size == 21 * len(rec)
-    return out.reshape(len(rec), 21)
+    return cs.run_harness(exe, rec, tmp, wrapper)
 
 
 def _expected(c: cs.CLib, rec: np.ndarray) -> np.ndarray:

@@ -123,13 +123,28 @@ def test_regeneration_is_byte_identical(gen_dir: Path, tmp_path: Path) -> None:
 
 
 def test_kernels_are_casadis_code(gen_dir: Path) -> None:
-    # Every kernel body line is a line of CasADi's own output: the trimming drops, it does not rewrite.
+    # Every kernel body line is a line of CasADi's own output once the math calls get their names back
+    # (pvtol_cg_sin -> sin): the trimming drops, it does not rewrite.
     raw = set(codegen.casadi_source().splitlines())
-    kernels = (gen_dir / "pvtol_casadi_kernels.h").read_text().splitlines()
-    start = kernels.index("/* pvtol_cg_controller:(state[8],ref[10],p[11])->(out[2]) */")
+    text = (gen_dir / "pvtol_casadi_kernels.h").read_text()
+    kernels = text.splitlines()
+    start = kernels.index("/* pvtol_cg_controller:(state[8],ref[10],p[11],rcp[2])->(out[2]) */")
     body = [ln for ln in kernels[start:] if ln.startswith("  ") and "(void)" not in ln]
     assert len(body) > 100
-    assert all(ln in raw for ln in body)
+    assert all(re.sub(r"\bpvtol_cg_(\w+)\(", r"\1(", ln) in raw for ln in body)
+    # The float build calls sinf and cosf by name: no math call is left to <tgmath.h> or to a double.
+    calls = set(re.findall(r"\b([a-z_]\w*)\(", "\n".join(body)))
+    assert calls == {"pvtol_cg_sin", "pvtol_cg_cos", "casadi_sq"}, calls
+    for f in ("sin", "cos"):
+        assert f"#define pvtol_cg_{f} {f}f" in text and f"#define pvtol_cg_{f} {f}\n" in text
+    # The divisions by m and J became products with the reciprocals; the one by u stays.
+    assert len(re.findall(r"/a\d+\)", "\n".join(body))) == 1
+
+
+def test_unmapped_math_call_fails_loudly() -> None:
+    raw = codegen.casadi_source().replace("=sin(", "=sincos_unknown(", 1)
+    with pytest.raises(RuntimeError, match="does not map"):
+        codegen.kernels_source(raw)
 
 
 def test_kernel_shape_check_fails_loudly() -> None:

@@ -4,7 +4,8 @@ Measured in one run, on the same inputs:
 
 * the generated ``pvtol_controller`` (double and ``-DPVTOL_FLOAT`` builds) from a C loop,
 * a careful hand-written C implementation of the same law with the same guards
-  (``benchmarks/c/handwritten_controller.c``), from the same loop through the same function pointer,
+  (``pvtol_sym/codegen/bench_c/handwritten_controller.c``), from the same loop through the same function
+  pointer,
 * the CasADi ``Function`` of :mod:`pvtol_sym.dynamics.casadi_model` called from Python on one state,
 * the numpy reference :func:`pvtol_sym.dynamics.numeric.control` on one state.
 
@@ -24,6 +25,7 @@ import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +36,7 @@ from pvtol_sym.core.params import Params
 from pvtol_sym.dynamics import casadi_model, numeric
 
 __all__ = [
+    "BENCH_FILES",
     "MAX_REPEATS",
     "TARGET_NUMPY_SPEEDUP",
     "TARGET_RATIO_HANDWRITTEN",
@@ -60,23 +63,34 @@ class Timing:
     median_ns: float
 
 
-def bench_sources() -> Path:
-    """``benchmarks/c`` of the source checkout.
+#: The C files of the benchmark, package data under ``pvtol_sym/codegen/bench_c``.
+BENCH_FILES: tuple[str, ...] = ("bench_main.c", "handwritten_controller.c")
+
+
+def bench_sources(target: Path) -> Path:
+    """Copy the benchmark's C sources (package data) into ``target`` and return it.
+
+    Copied rather than used in place, because an installed package may live in a zip or a read-only folder.
 
     Raises
     ------
     InputError
-        If the package is not run from a source checkout.
+        If the package data is missing (a broken installation).
     """
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "c"
-    if not (path / "bench_main.c").is_file():
-        raise InputError("pvtol-sym bench needs the source checkout (benchmarks/c/bench_main.c not found)")
-    return path
+    data = resources.files("pvtol_sym.codegen").joinpath("bench_c")
+    target = Path(target)
+    target.mkdir(parents=True, exist_ok=True)
+    for name in BENCH_FILES:
+        src = data.joinpath(name)
+        if not src.is_file():
+            raise InputError(f"pvtol-sym bench: package data bench_c/{name} is missing; reinstall pvtol-sym")
+        (target / name).write_bytes(src.read_bytes())
+    return target
 
 
 def _c_timings(p: Params, calls: int, repeats: int, cc: str | None, float_build: bool, tmp: Path
                ) -> tuple[dict[str, Timing], float]:
-    src = bench_sources()
+    src = bench_sources(tmp / "bench_c")
     lib = tmp / "c"
     if not lib.exists():
         codegen.write_library(p, lib)

@@ -11,10 +11,20 @@
     evaluation functions are kept; its run-time metadata entry points (sparsity, names, work sizes,
     checkout/release), which a firmware never calls, are dropped, the one helper it needs is made ``static``,
     and the three unused workspace arguments of CasADi's calling convention are cast to ``void`` so the file
-    compiles under ``-Wextra -Werror``. :func:`kernels_source` checks the shape of CasADi's output and fails
-    loudly if a CasADi release changes it.
+    compiles under ``-Wextra -Werror``. Calls of ``<math.h>`` functions (``sin``, ``cos``) are renamed
+    ``pvtol_cg_sin`` ..., macros that name ``sinf`` ... under ``-DPVTOL_FLOAT`` and ``sin`` ... otherwise, so
+    the float build needs no ``<tgmath.h>`` (newlib's cannot be used on Cortex-M). :func:`kernels_source`
+    checks the shape of CasADi's output and fails loudly if a CasADi release changes it.
 ``pvtol_params_default.h``
     ``PVTOL_PARAMS_DEFAULT``, an initialiser for the vehicle and gains the generator was given.
+
+and, for build systems, two files that are copied verbatim from ``c_templates`` too:
+
+``CMakeLists.txt``
+    The CMake target ``pvtol::controller`` (``add_subdirectory`` + ``target_link_libraries``), its install
+    rules and the CMake package ``pvtol_controller``; option ``PVTOL_FLOAT``.
+``pvtol_controller.pc.in``
+    The pkg-config file that the CMake install configures (``pkg-config --cflags --libs pvtol_controller``).
 
 Nothing in the files depends on the machine, the time or the output path, so regenerating gives identical
 bytes (CasADi is pinned in ``pyproject.toml``).
@@ -41,7 +51,9 @@ __all__ = [
     "CASADI_OPTIONS",
     "KERNELS",
     "LIBRARY_FILES",
+    "MATH_FUNCTIONS",
     "STRICT_CFLAGS",
+    "TEMPLATE_FILES",
     "Kernel",
     "casadi_source",
     "compile_library",
@@ -64,11 +76,27 @@ LIBRARY_FILES: tuple[str, ...] = (
     "pvtol_controller.c",
     "pvtol_casadi_kernels.h",
     "pvtol_params_default.h",
+    "CMakeLists.txt",
+    "pvtol_controller.pc.in",
 )
 
+#: Files of :data:`LIBRARY_FILES` copied verbatim from ``pvtol_sym/codegen/c_templates``.
+TEMPLATE_FILES: tuple[str, ...] = (
+    "pvtol_controller.h",
+    "pvtol_controller.c",
+    "CMakeLists.txt",
+    "pvtol_controller.pc.in",
+)
+
+#: The C99 ``<math.h>`` functions a kernel may call; each has a float version named with an ``f`` suffix.
+MATH_FUNCTIONS: frozenset[str] = frozenset({
+    "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh", "asinh", "acosh", "atanh",
+    "exp", "expm1", "log", "log1p", "log10", "log2", "sqrt", "cbrt", "pow", "fabs", "floor", "ceil", "fmod",
+    "fmin", "fmax", "copysign", "erf", "erfc", "hypot", "round", "trunc",
+})
+
 #: CasADi code-generator options. ``pvtol_real`` is the library's scalar type (double, or float under
-#: ``-DPVTOL_FLOAT``); ``<math.h>`` is included once by ``pvtol_controller.c`` (with ``<tgmath.h>`` in the
-#: float build), not by the kernels. ``avoid_stack`` stays off: CasADi then keeps temporaries in local
+#: ``-DPVTOL_FLOAT``); ``<math.h>`` is included once by ``pvtol_controller.c``, not by the kernels. ``avoid_stack`` stays off: CasADi then keeps temporaries in local
 #: scalars, which the compiler holds in registers once the kernel is inlined.
 CASADI_OPTIONS: dict[str, bool | int | str] = {
     "casadi_real": "pvtol_real",
@@ -105,18 +133,64 @@ KERNELS: tuple[Kernel, ...] = (
 )
 
 
-def _with_cse(f: ca.Function, name: str) -> ca.Function:
-    # Re-trace the function on fresh symbols and merge repeated subexpressions: casadi_model builds sin/cos
-    # of theta and u*theta' more than once (in T and again in F). gcc -O2 merges them anyway (no speed
-    # difference measured, docs/performance.md), but the kernel should not rely on a compiler doing so.
+#: Entries of the parameter vector ``p`` (m = 0, J = 1) that the kernels divide by through a reciprocal:
+#: each kernel takes an extra last input ``rcp = [1/m, 1/J]``, which ``pvtol_controller.c`` computes once per
+#: call. See :func:`_divisions_to_products`.
+RECIPROCAL_PARAMS: tuple[int, ...] = (0, 1)
+
+
+def _divisions_to_products(f: ca.Function) -> tuple[list[ca.SX], list[ca.SX], list[str]]:
+    """Replay the SX algorithm of ``f`` on fresh symbols, with ``x / m`` made ``x * rcp[0]`` (J: ``rcp[1]``).
+
+    A division costs 13-20 cycles on x86-64 and 14 on a Cortex-M4F against 1-5 for a product, and the
+    controller divides by m four times: one reciprocal per call saves about 8 % of its time (measured,
+    docs/performance.md). The reciprocal is a new input symbol, because CasADi folds ``x * (1 / m)`` back
+    into ``x / m``. Each product is within 1.5 ulp instead of 0.5 ulp of the quotient, so the kernels are no
+    longer bit-identical with the numpy reference (the error bounds of docs/c-api.md hold). Every other
+    operation is replayed unchanged, in CasADi's order. Returns the inputs, the outputs and the input names.
+    """
+    names = [*f.name_in(), "rcp"]
+    if "p" not in f.name_in() or "rcp" in f.name_in():
+        raise RuntimeError(f"kernel {f.name()} has inputs {f.name_in()}: expected a 'p' and no 'rcp'")
     args = [ca.SX.sym(f.name_in(i), f.sparsity_in(i)) for i in range(f.n_in())]
-    outs = [ca.cse(o) for o in f.call(args)]
-    return ca.Function(name, args, outs, f.name_in(), f.name_out())
+    rcp = ca.SX.sym("rcp", len(RECIPROCAL_PARAMS))
+    p_index = f.name_in().index("p")
+    slot_of = {k: j for j, k in enumerate(RECIPROCAL_PARAMS)}
+    outs = [ca.SX.zeros(f.sparsity_out(i)) for i in range(f.n_out())]
+    w: dict[int, ca.SX] = {}
+    src: dict[int, tuple[int, int]] = {}  # work slot -> (input, nonzero) while it holds an input unchanged
+    for k in range(f.n_instructions()):
+        op, i, o = f.instruction_id(k), f.instruction_input(k), f.instruction_output(k)
+        if op == ca.OP_INPUT:
+            w[o[0]] = args[i[0]].nz[i[1]]
+            src[o[0]] = (i[0], i[1])
+            continue
+        if op == ca.OP_OUTPUT:
+            outs[o[0]].nz[o[1]] = w[i[0]]
+            continue
+        if op == ca.OP_CONST:
+            w[o[0]] = ca.SX(f.instruction_constant(k))
+        elif op == ca.OP_DIV and src.get(i[1], (-1, -1))[0] == p_index and src[i[1]][1] in slot_of:
+            w[o[0]] = w[i[0]] * rcp[slot_of[src[i[1]][1]]]
+        elif len(i) == 2:
+            w[o[0]] = ca.SX.binary(op, w[i[0]], w[i[1]])
+        else:
+            w[o[0]] = ca.SX.unary(op, w[i[0]])
+        src.pop(o[0], None)
+    return [*args, rcp], outs, names
+
+
+def _kernel(f: ca.Function, name: str) -> ca.Function:
+    # Re-trace the function on fresh symbols (with the reciprocals above) and merge repeated subexpressions:
+    # casadi_model builds sin/cos of theta and u*theta' more than once (in T and again in F). gcc -O2 merges
+    # them anyway, but the kernel should not rely on a compiler doing so.
+    args, outs, names = _divisions_to_products(f)
+    return ca.Function(name, args, [ca.cse(o) for o in outs], names, f.name_out())
 
 
 def kernel_functions() -> list[ca.Function]:
     """The CasADi functions that are code-generated, renamed so they cannot clash with the C API."""
-    return [_with_cse(k.factory(), k.casadi_name) for k in KERNELS]
+    return [_kernel(k.factory(), k.casadi_name) for k in KERNELS]
 
 
 def casadi_source() -> str:
@@ -134,6 +208,12 @@ _ENTRY_POINT = re.compile(r"^int (\w+)\(const casadi_real\*\* arg, casadi_real\*
 _FORWARD = re.compile(r"^  return (casadi_f\d+)\(arg, res, iw, w, mem\);$")
 _AUX = re.compile(r"^casadi_real (casadi_\w+)\(.*\}$")
 _IDENT = re.compile(r"\bcasadi_\w+\b")
+_CALL = re.compile(r"\b([A-Za-z_]\w*)\(")
+
+
+def _rename_math(line: str) -> str:
+    """``cos(a00)`` -> ``pvtol_cg_cos(a00)``: a macro for ``cos`` or ``cosf`` (see :func:`kernels_source`)."""
+    return _CALL.sub(lambda m: f"pvtol_cg_{m.group(1)}(" if m.group(1) in MATH_FUNCTIONS else m.group(0), line)
 
 
 def _parse(raw: str) -> tuple[dict[str, list[str]], dict[str, str], dict[str, str], dict[str, str]]:
@@ -186,14 +266,21 @@ def kernels_source(raw: str | None = None) -> str:
     unknown = used - {"casadi_real", "casadi_int"} - set(aux) - set(rename)
     if unknown:
         raise RuntimeError(f"CasADi kernels use helpers this generator does not copy: {sorted(unknown)}")
+    code = "\n".join([*(ln for body in kernels.values() for ln in body), *(aux[a] for a in aux if a in used)])
+    calls = set(_CALL.findall(code))
+    others = calls - MATH_FUNCTIONS - set(aux) - set(rename)
+    if others:
+        raise RuntimeError(f"CasADi kernels call functions this generator does not map: {sorted(others)}")
+    math = sorted(calls & MATH_FUNCTIONS)
 
     version = ca.CasadiMeta.version()
     out = [
         f"/* pvtol_casadi_kernels.h: generated by `pvtol-sym codegen` with CasADi {version}. Do not edit.",
         " *",
         " * The evaluation functions of CasADi's code generator, verbatim except that CasADi's run-time",
-        " * metadata entry points are dropped, helpers are static, and the unused workspace arguments are cast",
-        " * to void. Included by pvtol_controller.c only; not a public header.",
+        " * metadata entry points are dropped, helpers are static, the unused workspace arguments are cast",
+        " * to void, and math calls name pvtol_cg_<f>: <f>f in the float build (no <tgmath.h> needed), <f>",
+        " * otherwise. Included by pvtol_controller.c only; not a public header.",
         " */",
         "#ifndef PVTOL_CASADI_KERNELS_H",
         "#define PVTOL_CASADI_KERNELS_H",
@@ -211,8 +298,14 @@ def kernels_source(raw: str | None = None) -> str:
     for a in helpers:
         out.append(f"#define {a} pvtol_cg_{a[len('casadi_'):]}")
     out.append("")
+    if math:
+        out.append("#ifdef PVTOL_FLOAT")
+        out += [f"#define pvtol_cg_{f} {f}f" for f in math]
+        out.append("#else")
+        out += [f"#define pvtol_cg_{f} {f}" for f in math]
+        out += ["#endif", ""]
     for a in helpers:
-        out.append(f"static {aux[a]}")
+        out.append(f"static {_rename_math(aux[a])}")
     for cname in sorted(kernels, key=lambda c: int(c[len("casadi_f"):])):
         out.append("")
         if comments[cname]:
@@ -220,7 +313,7 @@ def kernels_source(raw: str | None = None) -> str:
         out.append(f"static int {cname}(const casadi_real** arg, casadi_real** res, casadi_int* iw, "
                    "casadi_real* w, int mem) {")
         out.append("  (void)iw; (void)w; (void)mem;")
-        out.extend(kernels[cname])
+        out.extend(_rename_math(line) for line in kernels[cname])
         out.append("}")
     out += ["", "#endif /* PVTOL_CASADI_KERNELS_H */", ""]
     return "\n".join(out)
@@ -240,8 +333,12 @@ def _c_double(v: float) -> str:
 def default_params_source(p: Params, u_eps: float | None = None) -> str:
     """``pvtol_params_default.h``: an initialiser ``PVTOL_PARAMS_DEFAULT`` for ``p``."""
     eps = default_u_eps(p) if u_eps is None else float(u_eps)
-    kt = ", ".join(_c_double(k) for k in p.k_tra)
-    ka = ", ".join(_c_double(k) for k in p.k_alt)
+
+    def lit(v: float) -> str:
+        return f"PVTOL_REAL_C({_c_double(v)})"
+
+    kt = ", ".join(lit(k) for k in p.k_tra)
+    ka = ", ".join(lit(k) for k in p.k_alt)
     return "\n".join([
         "/* pvtol_params_default.h: generated by `pvtol-sym codegen`. Do not edit.",
         " *",
@@ -252,11 +349,18 @@ def default_params_source(p: Params, u_eps: float | None = None) -> str:
         "#ifndef PVTOL_PARAMS_DEFAULT_H",
         "#define PVTOL_PARAMS_DEFAULT_H",
         "",
+        "/* A constant of type pvtol_real: 1.5 or 1.5f, so the float build needs no conversion (-Wconversion). */",
+        "#ifdef PVTOL_FLOAT",
+        "#define PVTOL_REAL_C(x) x##f",
+        "#else",
+        "#define PVTOL_REAL_C(x) x",
+        "#endif",
+        "",
         "#define PVTOL_PARAMS_DEFAULT \\",
-        f"  {{ {_c_double(p.m)}, {_c_double(p.J)}, {_c_double(p.g)}, \\",
+        f"  {{ {lit(p.m)}, {lit(p.J)}, {lit(p.g)}, \\",
         f"    {{ {kt} }}, \\",
         f"    {{ {ka} }}, \\",
-        f"    {_c_double(eps)} }}",
+        f"    {lit(eps)} }}",
         "",
         "#endif /* PVTOL_PARAMS_DEFAULT_H */",
         "",
@@ -269,12 +373,10 @@ def _template(name: str) -> str:
 
 def library_sources(p: Params) -> dict[str, str]:
     """File name -> text of the whole library (see :data:`LIBRARY_FILES`)."""
-    return {
-        "pvtol_controller.h": _template("pvtol_controller.h"),
-        "pvtol_controller.c": _template("pvtol_controller.c"),
-        "pvtol_casadi_kernels.h": kernels_source(),
-        "pvtol_params_default.h": default_params_source(p),
-    }
+    sources = {name: _template(name) for name in TEMPLATE_FILES}
+    sources["pvtol_casadi_kernels.h"] = kernels_source()
+    sources["pvtol_params_default.h"] = default_params_source(p)
+    return {name: sources[name] for name in LIBRARY_FILES}
 
 
 def write_library(p: Params, target: Path) -> list[Path]:
