@@ -6,6 +6,10 @@ asserted here (timings on a shared CI machine are not a test).
 
 from __future__ import annotations
 
+import functools
+import os
+import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -98,3 +102,34 @@ def test_codegen_refuses_to_replace_a_foreign_folder(tmp_path: Path, capsys: pyt
     assert main(["codegen", "--out", str(lib)]) == 0
     assert main(["codegen", "--out", str(lib)]) == 0
     assert sorted(f.name for f in lib.iterdir()) == sorted(codegen.LIBRARY_FILES)
+
+
+@pytest.mark.slow
+def test_bench_runs_from_an_installed_wheel(tmp_path: Path) -> None:
+    # Issue 13: `pvtol-sym bench` outside a source checkout. Build a wheel from a copy of the sources (so the
+    # checkout gets no build/ or egg-info), install it into a fresh venv (numpy, CasADi, ... come from the
+    # system site-packages), and run the command from an empty folder with no PYTHONPATH. ~40 s (the wheel
+    # build installs setuptools into its isolated build environment).
+    repo = Path(__file__).resolve().parents[1]
+    src = tmp_path / "src"
+    shutil.copytree(repo / "pvtol_sym", src / "pvtol_sym", ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy2(repo / name, src / name)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    run = functools.partial(subprocess.run, capture_output=True, text=True, check=False, env=env)
+    proc = run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "-q", "-w", str(tmp_path / "dist")])
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    (wheel,) = (tmp_path / "dist").glob("pvtol_sym-*.whl")
+    venv = tmp_path / "venv"
+    assert run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)]).returncode == 0
+    py = venv / "bin" / "python"
+    proc = run([str(py), "-m", "pip", "install", "--no-deps", "--no-index", "-q", str(wheel)])
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    cwd = tmp_path / "elsewhere"
+    cwd.mkdir()
+    where = run([str(py), "-c", "import pvtol_sym; print(pvtol_sym.__file__)"], cwd=cwd).stdout.strip()
+    assert Path(where).is_relative_to(venv), where  # the installed copy, not the checkout
+    proc = run([str(venv / "bin" / "pvtol-sym"), "bench", "--calls", "2000", "--repeats", "3"], cwd=cwd)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "generated / hand-written (double)" in proc.stdout and "numpy / generated" in proc.stdout
+    assert not any(cwd.iterdir())  # it built in a temporary folder, not in the working directory

@@ -1,8 +1,9 @@
 """Return codes and untouched outputs of the C library at the edges: the singularity, NaN, infinity, extremes.
 
 Runs against both the double and the float build. Precedence of the codes (docs/c-api.md): NULL pointer or
-m, J, g not positive normal numbers or u_eps < 0 -> PVTOL_ERR_PARAM; else a NaN/inf anywhere in the inputs -> PVTOL_ERR_NONFINITE;
-else |u| <= u_eps (controller only) -> PVTOL_ERR_SINGULAR; else a non-finite result -> PVTOL_ERR_NONFINITE.
+m, J, g not positive normal numbers or u_eps < 0 -> PVTOL_ERR_PARAM; else a NaN/inf anywhere in the inputs ->
+PVTOL_ERR_NONFINITE; else |u| <= u_eps (controller only) -> PVTOL_ERR_SINGULAR;
+else a non-finite result -> PVTOL_ERR_NONFINITE.
 """
 
 from __future__ import annotations

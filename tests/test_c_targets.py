@@ -191,3 +191,13 @@ def test_clang_strict_and_same_results_as_gcc(src: Path, tmp_path: Path, float_b
     got = cs.run_harness(_harness(clang, src, tmp_path / "clang_h", float_build), rec, tmp_path)
     np.testing.assert_array_equal(got[:, :3], want[:, :3])
     assert got[:, 3:].tobytes() == want[:, 3:].tobytes()
+
+
+def test_missing_toolchain_skips_locally_and_fails_in_ci(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(shutil, "which", lambda _name: None)
+    monkeypatch.delenv("PVTOL_REQUIRE_TOOLCHAINS", raising=False)
+    with pytest.raises(pytest.skip.Exception, match="not installed"):
+        require("arm-none-eabi-gcc")
+    monkeypatch.setenv("PVTOL_REQUIRE_TOOLCHAINS", "1")
+    with pytest.raises(pytest.fail.Exception, match="PVTOL_REQUIRE_TOOLCHAINS=1"):
+        require("arm-none-eabi-gcc")

@@ -96,8 +96,9 @@ MATH_FUNCTIONS: frozenset[str] = frozenset({
 })
 
 #: CasADi code-generator options. ``pvtol_real`` is the library's scalar type (double, or float under
-#: ``-DPVTOL_FLOAT``); ``<math.h>`` is included once by ``pvtol_controller.c``, not by the kernels. ``avoid_stack`` stays off: CasADi then keeps temporaries in local
-#: scalars, which the compiler holds in registers once the kernel is inlined.
+#: ``-DPVTOL_FLOAT``); ``<math.h>`` is included once by ``pvtol_controller.c``, not by the kernels.
+#: ``avoid_stack`` stays off: CasADi then keeps temporaries in local scalars, which the compiler holds in
+#: registers once the kernel is inlined.
 CASADI_OPTIONS: dict[str, bool | int | str] = {
     "casadi_real": "pvtol_real",
     "casadi_int": "int",
