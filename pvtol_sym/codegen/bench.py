@@ -12,8 +12,9 @@ Measured in one run, on the same inputs:
 Targets (issue 3): generated within 1.10x of hand-written, and at least 300x faster than numpy. Each time is
 the minimum over repeats (the least disturbed by other processes on a shared machine); medians are printed
 too; the generated/hand-written ratio is the median over repeats of the ratio of two adjacent timing windows
-(a change of load on a shared machine hits both alike), with the ratio of the minima printed beside it. The C
-sources live in the source checkout (``benchmarks/c``), so this command needs one.
+(a change of load on a shared machine hits both alike), with the ratio of the minima printed beside it. The
+benchmark's C sources ship as package data (``pvtol_sym/codegen/bench_c``) and are built in a temporary
+folder, so the command works from an installed wheel; it needs a C compiler.
 """
 
 from __future__ import annotations
@@ -252,7 +253,7 @@ def main(p: Params, *, calls: int = 50_000, repeats: int = 201, cc: str | None =
     Raises
     ------
     InputError
-        For a bad count, no compiler, no source checkout, or a benchmark that does not build or run.
+        For a bad count, no compiler, missing package data, or a benchmark that does not build or run.
     """
     if calls <= 0 or not 0 < repeats <= MAX_REPEATS:
         raise InputError(f"calls must be positive and repeats in 1..{MAX_REPEATS}, got {calls} and {repeats}")
