@@ -83,3 +83,19 @@ def test_example_rejects_bad_arguments(exe: Path) -> None:
     for args in (["-1"], ["abc"], ["0.01", "0"], ["1", "2", "3"]):
         proc = subprocess.run([str(exe), *args], capture_output=True, text=True, check=False)
         assert proc.returncode == 2 and proc.stderr.count("\n") == 1, args
+
+
+def test_example_cmake_build_gives_the_same_run(exe: Path, tmp_path: Path) -> None:
+    # examples/c_closed_loop/CMakeLists.txt: the library added with add_subdirectory + target_link_libraries.
+    cmake = shutil.which("cmake")
+    if cmake is None:  # pragma: no cover - CI installs cmake (.ci/run)
+        pytest.skip("cmake is not installed")
+    lib = tmp_path / "c"
+    codegen.write_library(Params(), lib)
+    build = tmp_path / "build"
+    subprocess.run([cmake, "-S", str(EXAMPLE), "-B", str(build), f"-DPVTOL_DIR={lib}", "-DCMAKE_BUILD_TYPE=Release",
+                    "-DCMAKE_C_FLAGS=-pedantic -Wall -Wextra -Werror"], check=True, capture_output=True)
+    subprocess.run([cmake, "--build", str(build)], check=True, capture_output=True)
+    # Same source, same IEEE operations in ISO C mode (no contraction): the same bits as the Makefile build.
+    (t_cmake, x_cmake), (t_make, x_make) = _run(build / "closed_loop"), _run(exe)
+    assert t_cmake == t_make and x_cmake.tobytes() == x_make.tobytes()

@@ -35,8 +35,8 @@ FLOAT_HYGIENE = ("-Wdouble-promotion", "-Wconversion", "-Wshadow", "-Wstrict-pro
 API = ("pvtol_controller", "pvtol_flat_state", "pvtol_dynamics")
 BUILDS = [pytest.param(False, id="double"), pytest.param(True, id="float")]
 
-# Bounds on the Cortex-M4F float build at -Os (measured: docs/c-api.md). Generous enough for a compiler
-# update, tight enough that a regression (say, the double arithmetic coming back) fails.
+# Bounds on the Cortex-M4F float build at -Os (measured: docs/c-api.md; -O2 may have twice the code). Generous
+# enough for a compiler update, tight enough that a regression (say, the double arithmetic coming back) fails.
 M4_FLOAT_TEXT_MAX = 2048  # bytes of code of the library object
 M4_FLOAT_STACK_MAX = 256  # bytes of worst-case stack of one API call, excluding libm's sinf/cosf
 
@@ -104,18 +104,19 @@ def m4_build(src: Path, tmp: Path, float_build: bool, opt: str) -> tuple[dict[st
     return sizes, stack, undefined
 
 
-@pytest.mark.parametrize("float_build", BUILDS)
-def test_cortex_m4f_strict_build_size_and_stack(src: Path, tmp_path: Path, float_build: bool) -> None:
-    sizes, stack, undefined = m4_build(src, tmp_path, float_build, "-Os")
+@pytest.mark.parametrize(("float_build", "opt"), [(False, "-Os"), (True, "-Os"), (True, "-O2")],
+                         ids=["double-Os", "float-Os", "float-O2"])
+def test_cortex_m4f_strict_build_size_and_stack(src: Path, tmp_path: Path, float_build: bool, opt: str) -> None:
+    sizes, stack, undefined = m4_build(src, tmp_path, float_build, opt)
     name = "float" if float_build else "double"
-    print(f"Cortex-M4F {name} -Os: text {sizes['text']} B, data {sizes['data']} B, bss {sizes['bss']} B, "
+    print(f"Cortex-M4F {name} {opt}: text {sizes['text']} B, data {sizes['data']} B, bss {sizes['bss']} B, "
           f"worst-case stack {stack} B (+ libm), undefined {sorted(undefined)}")
     assert sizes["data"] == 0 and sizes["bss"] == 0  # no global state
     libm = {"sinf", "cosf"} if float_build else {"sin", "cos"}
     if float_build:
         # Single precision on the FPU only: no double call, no soft-float double helper (__aeabi_d*).
         assert undefined <= libm, undefined
-        assert sizes["text"] <= M4_FLOAT_TEXT_MAX
+        assert sizes["text"] <= (M4_FLOAT_TEXT_MAX if opt == "-Os" else 2 * M4_FLOAT_TEXT_MAX)
         assert stack <= M4_FLOAT_STACK_MAX
     else:
         # The double build compiles too, with software double arithmetic (the M4F FPU is single only).
@@ -166,7 +167,7 @@ def test_aarch64_under_qemu_is_bit_identical_to_x86_64(src: Path, tmp_path: Path
     cross = require("aarch64-linux-gnu-gcc")
     qemu = require("qemu-aarch64")
     rec = records[float_build]
-    native = cs.run_harness(_harness("gcc", src, tmp_path / "native", float_build), rec, tmp_path)
+    native = cs.run_harness(_harness(require("gcc"), src, tmp_path / "native", float_build), rec, tmp_path)
     arm = _harness(cross, src, tmp_path / "aarch64", float_build, ("-static",))
     got = cs.run_harness(arm, rec, tmp_path, [qemu])
     assert np.all(native[: len(rec) - len(cs.edge_records()), 0] == 0)  # the random samples all succeed
@@ -187,7 +188,7 @@ def test_clang_strict_and_same_results_as_gcc(src: Path, tmp_path: Path, float_b
     _run([clang, *STRICT, "-O2", *extra, *_define(float_build), "-c", str(src / "pvtol_controller.c"),
           "-o", str(tmp_path / "clang.o")])
     rec = records[float_build]
-    want = cs.run_harness(_harness("gcc", src, tmp_path / "gcc_h", float_build), rec, tmp_path)
+    want = cs.run_harness(_harness(require("gcc"), src, tmp_path / "gcc_h", float_build), rec, tmp_path)
     got = cs.run_harness(_harness(clang, src, tmp_path / "clang_h", float_build), rec, tmp_path)
     np.testing.assert_array_equal(got[:, :3], want[:, :3])
     assert got[:, 3:].tobytes() == want[:, 3:].tobytes()

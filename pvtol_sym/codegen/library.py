@@ -1,13 +1,14 @@
 """The embeddable C library: CasADi-generated kernels behind a small hand-kept, guarded API.
 
-``pvtol-sym codegen --out DIR`` (and the ``c`` stage of ``pvtol-sym all``) writes four files:
+``pvtol-sym codegen --out DIR`` (and the ``c`` stage of ``pvtol-sym all``) writes four source files:
 
 ``pvtol_controller.h``, ``pvtol_controller.c``
     The API and its guards (NULL, parameter, NaN/infinity, singularity and overflow checks), copied verbatim
     from ``pvtol_sym/codegen/c_templates``.
 ``pvtol_casadi_kernels.h``
     The arithmetic: CasADi's code generator run on the functions of :mod:`pvtol_sym.dynamics.casadi_model` (after
-    common-subexpression elimination, so ``sin theta`` and ``cos theta`` are computed once). Only CasADi's
+    common-subexpression elimination, so ``sin theta`` and ``cos theta`` are computed once, and with the
+    divisions by m and J made products with reciprocals computed once per call). Only CasADi's
     evaluation functions are kept; its run-time metadata entry points (sparsity, names, work sizes,
     checkout/release), which a firmware never calls, are dropped, the one helper it needs is made ``static``,
     and the three unused workspace arguments of CasADi's calling convention are cast to ``void`` so the file
