@@ -5,8 +5,8 @@
  * shared products once, one reciprocal 1/m instead of four divisions by m, one division by u.
  *
  * Guards: every input is checked, the output is written only on success, an overflow is reported, and the
- * checks run in the documented order (PARAM, then NONFINITE, then SINGULAR, then overflow). They cost two
- * branches on the parameters, one on the thrust and one on the result: NaN and infinity propagate through
+ * checks run in the documented order (PARAM, then NONFINITE, then SINGULAR, then overflow). They cost the
+ * parameter checks, one test of the thrust and one of the result: NaN and infinity propagate through
  * +, -, *, sin and cos and every input reaches u'' without passing through a divisor, so a
  * non-finite input makes u'' non-finite, and the test of the result reports it and an overflow alike. Only
  * the singular path (|u| <= u_eps, which a NaN u or u_eps also takes) scans the inputs, to decide between
