@@ -250,8 +250,18 @@ def _positive_int(text: str) -> int:
     return n
 
 
+def _package_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("pvtol-sym")  # the one version, pyproject.toml's (pvtol_sym.__version__ reads the same)
+    except PackageNotFoundError:
+        return "0+unknown"
+
+
 def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     ap = _Parser(prog="pvtol-sym", description=__doc__.splitlines()[0] if __doc__ else None)
+    ap.add_argument("--version", action="version", version=f"%(prog)s {_package_version()}")
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
     commands: dict[str, Command] = {}
 

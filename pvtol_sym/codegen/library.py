@@ -278,7 +278,30 @@ def library_sources(p: Params) -> dict[str, str]:
 
 
 def write_library(p: Params, target: Path) -> list[Path]:
-    """Write the library into ``target`` (replaced whole and atomically). Returns the files written.
+    """Write the embeddable C controller library into ``target`` (replaced whole and atomically).
+
+    The library is C99 with no allocation: the controller ``pvtol_controller.c``/``.h``, the CasADi-generated
+    kernels, and the default parameters of ``p`` (``docs/c-api.md``).
+
+    Parameters
+    ----------
+    p : Params
+        Vehicle and gains written into ``pvtol_params_default.h``.
+    target : Path
+        Output folder; created, or replaced if it holds only an earlier library.
+
+    Returns
+    -------
+    list of Path
+        The files written, in :data:`LIBRARY_FILES` order.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> folder = Path(tempfile.mkdtemp()) / "c"
+    >>> [f.name for f in write_library(Params(m=1.2, J=0.05), folder)]
+    ['pvtol_controller.h', 'pvtol_controller.c', 'pvtol_casadi_kernels.h', 'pvtol_params_default.h']
+    >>> import shutil; shutil.rmtree(folder.parent)
 
     Raises
     ------

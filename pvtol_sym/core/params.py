@@ -125,6 +125,16 @@ class Params:
     InputError
         If a parameter is not positive and finite, a channel does not have four gains, or the gains do not
         make that channel Hurwitz (the message lists the closed-loop poles).
+
+    Examples
+    --------
+    >>> p = Params(m=1.2, J=0.05)  # the paper's gains (88) on both channels
+    >>> round(p.hover_thrust, 3)
+    11.772
+    >>> Params(k_alt=(1, 1, 1, 1))
+    Traceback (most recent call last):
+    ...
+    pvtol_sym.core.errors.InputError: gains-alt = 1,1,1,1 does not stabilise the channel: closed-loop poles ...
     """
 
     m: float = 1.8

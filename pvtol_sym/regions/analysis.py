@@ -199,6 +199,50 @@ def analyse(
     ``direction`` if a direction is given); otherwise the paper's construction, the ``ball`` SDP (needed for
     the ``quadratic`` entry) and the requested objective. ``lyapunov_q`` is the ``Q`` of eq (39) for the
     paper's construction (default the identity).
+
+    Parameters
+    ----------
+    p : Params
+        Vehicle and gains (only ``g`` and the altitude gains ``k_alt`` matter).
+    u_min : float
+        Thrust floor [N]: the sets keep ``u > u_min`` (0: away from the singularity); below ``m g``.
+    objective : {None, "ball", "volume", "direction"}
+        Quadratic SDP objective; None runs ``ball`` and ``volume``.
+    direction : 4 floats, optional
+        Error direction for the ``direction`` objective.
+    decay : float
+        Required exponential decay rate of the quadratic certificates [1/s] (0: invariance only).
+    sos_degrees, sos_volume_degrees : sequences of int
+        Degrees of the SOS certificates that maximise the ball, and the volume in the sampling box; empty
+        to skip (they take most of the time: about 1 s each at degree 4, 10 s at degree 6).
+    volume_samples : int
+        Monte Carlo samples for the volume ratios (0 skips them).
+    seed : int
+        Seed of the Monte Carlo samples.
+    lyapunov_q : (4, 4) array, optional
+        ``Q`` of eq (39) for the paper's construction; default the identity.
+
+    Returns
+    -------
+    RegionReport
+        ``limit`` (the :class:`~pvtol_sym.regions.linear.ExactLimit`), ``results`` (one
+        :class:`Certified` per set: its certificate, the exact check, its ball radius), ``best()``, and
+        ``as_json()`` / ``summary_lines()`` as printed by ``pvtol-sym region``. A solver failure on one set
+        is recorded in ``errors`` rather than raised.
+
+    Raises
+    ------
+    InputError
+        If ``u_min``, ``decay``, ``volume_samples`` or ``objective`` is out of range.
+
+    Examples
+    --------
+    >>> rep = analyse(Params(), sos_degrees=(), sos_volume_degrees=(), volume_samples=0)
+    >>> [(r.name, r.verified) for r in rep.results]
+    [('paper', True), ('ball', True), ('volume', True)]
+    >>> best = rep.best()
+    >>> best.name, round(best.ball_radius, 4), round(best.ball_radius / rep.limit.radius, 3)
+    ('ball', 7.8045, 0.904)
     """
     try:
         u_min = linear._check_u_min(p, u_min)

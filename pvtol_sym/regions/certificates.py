@@ -353,6 +353,31 @@ def _common(cert: dict[str, Any]) -> tuple[str, exact.Matrix, list[Fraction], Fr
 def verify(cert: dict[str, Any]) -> CheckResult:
     """Re-check a certificate from scratch in exact arithmetic.
 
+    Nothing from the solver is trusted: the matrix, level and constraint are read as rationals and every
+    condition (symmetry, positive definiteness, the Lyapunov or SOS identity, containment in the thrust
+    half-space, the claimed ball) is decided exactly.
+
+    Parameters
+    ----------
+    cert : dict
+        A certificate as written by :func:`write` (``generated/certificates/*.json``, parsed).
+
+    Returns
+    -------
+    CheckResult
+        ``verified`` (every check passed), ``checks`` (name, passed, detail) and ``failed`` (the names of
+        the checks that did not pass).
+
+    Examples
+    --------
+    >>> from pvtol_sym.regions.analysis import analyse
+    >>> cert = analyse(Params(), sos_degrees=(), sos_volume_degrees=(), volume_samples=0).by_name("ball").cert
+    >>> verify(cert).verified
+    True
+    >>> forged = {**cert, "ball_radius_squared": "61"}  # claim a larger ball than the level set holds
+    >>> verify(forged).failed
+    ['ball of radius^2 = ball_radius_squared inside the level set']
+
     Raises
     ------
     CertificateFormatError
@@ -454,7 +479,36 @@ def _verify_sos(
 
 
 def verify_file(path: Path) -> CheckResult:
-    """:func:`load` then :func:`verify`."""
+    """Read a certificate file and re-check it exactly (:func:`load` then :func:`verify`).
+
+    Parameters
+    ----------
+    path : Path
+        A certificate file, e.g. ``generated/certificates/sos-6.json``.
+
+    Returns
+    -------
+    CheckResult
+        As :func:`verify`.
+
+    Raises
+    ------
+    CertificateFormatError
+        (an :class:`~pvtol_sym.core.errors.InputError`) If the file cannot be read, is not JSON, or is not a
+        self-consistent certificate.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pvtol_sym.regions.analysis import analyse
+    >>> cert = analyse(Params(), sos_degrees=(), sos_volume_degrees=(), volume_samples=0).by_name("paper").cert
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> write(folder / "paper.json", cert)
+    >>> res = verify_file(folder / "paper.json")
+    >>> res.kind, res.verified
+    ('quadratic', True)
+    >>> import shutil; shutil.rmtree(folder)
+    """
     return verify(load(path))
 
 

@@ -348,7 +348,34 @@ class ExactLimit:
 
 @functools.lru_cache(maxsize=32)
 def exact_limit(p: Params, u_min: float = 0.0) -> ExactLimit:
-    """The exact-limit ball radius for the vehicle's altitude gains and thrust floor (cached per arguments)."""
+    """The exact limit: the largest ball of altitude errors from which the thrust stays above ``u_min``.
+
+    Along the altitude channel's closed loop ``e' = A_cl e`` the thrust stays above ``u_min`` iff
+    ``c^T exp(A_cl t) e0 < b`` for all ``t >= 0``; the largest centred ball with that property has radius
+    ``b / sup_t ||c^T exp(A_cl t)||``. The supremum is bracketed (a grid, refined, plus a bound on the
+    derivative between grid points and on the tail), so the radius comes with a certified bracket.
+
+    Parameters
+    ----------
+    p : Params
+        Vehicle and gains (only ``g``, ``m`` through ``u_min / m``, and ``k_alt`` matter).
+    u_min : float
+        Thrust floor [N], in ``[0, m g)``.
+
+    Returns
+    -------
+    ExactLimit
+        ``radius`` and its bracket ``[radius_lower, radius_upper]``, the ``peak`` (gain, time, worst
+        direction), ``b`` and ``u_min``. Cached per arguments.
+
+    Examples
+    --------
+    >>> lim = exact_limit(Params())
+    >>> round(lim.radius, 4), lim.b  # Theorem 3 claims g = 9.81
+    (8.6367, 9.81)
+    >>> lim.radius_lower <= lim.radius <= lim.radius_upper
+    True
+    """
     c, b = thrust_constraint(p, u_min)
     peak = peak_output_gain(closed_loop(p), c)
     return ExactLimit(b / peak.gain, b / peak.upper, b / peak.gain, peak, b, float(u_min))

@@ -200,11 +200,25 @@ def simulate(
     Returns
     -------
     SimResult
+        Times, states, inputs and references on the output grid; if the thrust reached ``u_eps`` the run
+        stops there (``singular`` is True, ``t_singular`` the time) and the event is the last sample.
 
     Raises
     ------
     InputError
         If ``s0`` is not 8 finite numbers, starts at the singularity, or the horizon is not valid.
+
+    Examples
+    --------
+    The paper's Section 4 run: hover at the origin, step to the set-point (-1, 1.5) m.
+
+    >>> p = Params()
+    >>> s0 = [0, 0, 0, 0, 0, 0, p.hover_thrust, 0]  # [x, x', z, z', theta, theta', u, u']
+    >>> res = simulate(p, s0, [-1.0, 1.5, 0, 0, 0, 0, 0, 0, 0, 0], t_final=25.0)
+    >>> res.singular, res.states.shape
+    (False, (2501, 8))
+    >>> print(res.summary())
+    ran to t = 25 s; thrust stayed above u_eps = 1.77e-05 N (min |u| = 17.16 N)
     """
     s0 = np.asarray(s0, dtype=float)
     if s0.shape != (8,) or not np.all(np.isfinite(s0)):
@@ -339,6 +353,24 @@ def summarize(res: SimResult) -> dict[str, Any]:
     ``theta_dot_max_abs`` [rad/s], ``tau_max_abs`` [N m], ``final_state`` (8 numbers), ``final_time``,
     ``final_position_error`` [m], ``singularity_reached``, ``singularity`` (time, state, ``|u|``, or null),
     ``settling_time`` [s] (:func:`settling_time`, 2 % band), ``status``, ``feedforward``.
+
+    Parameters
+    ----------
+    res : SimResult
+        A run of :func:`simulate` (or :func:`replay_counterexample`).
+
+    Returns
+    -------
+    dict
+        The keys above; every value is a JSON number, list, string, bool or None (no NaN).
+
+    Examples
+    --------
+    >>> p = Params()
+    >>> res = simulate(p, [0, 0, 0, 0, 0, 0, p.hover_thrust, 0], [-1.0, 1.5, 0, 0, 0, 0, 0, 0, 0, 0])
+    >>> s = summarize(res)
+    >>> s["singularity_reached"], round(s["settling_time"], 2), round(s["u_min"], 2)
+    (False, 13.01, 17.16)
     """
     s = res.states
     sing = None

@@ -156,7 +156,26 @@ def equilibrium(a: sp.Matrix, b: sp.Matrix, k: sp.Matrix, gamma: sp.Matrix, gamm
 
 @cache
 def derive() -> Derivation:
-    """Derive everything once (a few seconds; cached)."""
+    """Derive every equation of the paper from eqs (4)-(6) alone (a few seconds the first time; cached).
+
+    Returns
+    -------
+    Derivation
+        The derived expressions, named after the paper's equations (``E`` eq 16, ``detE`` eq 19, ``Einv``
+        eq 21, ``T`` eq 24, ...), and in ``readings`` the linear system (25)-(28), the equilibria (44), (61)
+        and the control law (87) in both readings of the flat state's sixth entry (``"flat"``: ``z''``,
+        ``"shifted"``: ``z'' + g``; see ``docs/conventions.md``).
+
+    Examples
+    --------
+    >>> d = derive()
+    >>> d.detE
+    u/J
+    >>> d.singular_thrust  # Corollary 1: E is singular exactly at u = 0
+    [0]
+    >>> d.readings["shifted"].A.shape, d.readings["shifted"].gamma.T  # xi' = A xi + B u_l + gamma, eq (25)
+    ((8, 8), Matrix([[0, 0, 0, -g, 0, 0, 0, 0]]))
+    """
     f = vector_field()
     x2 = f[x1]
     z2 = f[z1]

@@ -381,7 +381,32 @@ def _verify_cached(p: Params) -> tuple[Claim, ...]:
 
 
 def verify_all(p: Params | None = None) -> list[Claim]:
-    """Every claim, in report order: equations by number, corollaries, theorems, consistency."""
+    """Check every claim of the paper; the verdicts in report order.
+
+    The order is: equations by number, corollaries, theorems, consistency, Section 4's observations. Each
+    verdict is computed (symbolic reduction, exact rational arithmetic, or a counterexample replayed in the
+    nonlinear closed loop); ``generated/claims.md`` is this list rendered.
+
+    Parameters
+    ----------
+    p : Params, optional
+        Vehicle and gains; default the paper's Section 4 vehicle and the gains (88).
+
+    Returns
+    -------
+    list of Claim
+        One record per claim: ``id``, ``kind``, ``status`` (``confirmed``, ``corrected``, ``conditional``,
+        ``refuted`` or ``unverified``), ``detail``, and ``counterexample`` for refuted claims that have one.
+        The list is computed once per ``p`` (about 30 s) and cached.
+
+    Examples
+    --------
+    >>> claims = verify_all()
+    >>> [c.id for c in claims if c.status == "refuted"]
+    ['eq76', 'eq80', 'eq82', 'thm3', 'thm4']
+    >>> {c.id: c.status for c in claims}["cor1"]
+    'confirmed'
+    """
     return list(_verify_cached(p or Params()))
 
 
