@@ -145,12 +145,20 @@ def claims_markdown(claims: list[Claim]) -> str:
     out += ["", "## Details", ""]
     for c in sorted(claims, key=lambda c: order[c.status]):
         out += [f"### {c.id}: {c.status}", "", f"*{c.where}* ({c.kind})", "", "Printed:", "",
-                f"$$\n{c.printed}\n$$", "", "Derived:", "", f"$$\n{c.derived}\n$$", "", c.detail, ""]
+                _display(c.printed), "", "Derived:", "", _display(c.derived), "", c.detail, ""]
         if c.counterexample:
             cx = json.dumps(c.counterexample, indent=2, sort_keys=True, allow_nan=False)
             out += ["Counterexample (replay with `pvtol-sym simulate --from-claim " + c.id + "`):", "",
                     "```json", cx, "```", ""]
     return "\n".join(out)
+
+
+def _display(text: str) -> str:
+    # LaTeX as a display equation; prose and measured values (observations, "radius 8.64 vs 9.81") as code,
+    # since in math mode "u_max_over_mg" is a TeX error and words run together in italics.
+    if "\\" in text or "_{" in text or "^" in text:
+        return f"$$\n{text}\n$$"
+    return f"`{text}`"
 
 
 def write_equations(p: Params, out_dir: Path) -> str:
