@@ -265,31 +265,64 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     sub = ap.add_subparsers(dest="command", required=True, parser_class=_Parser)
     commands: dict[str, Command] = {}
 
-    a = sub.add_parser("all", help="regenerate everything under generated/ and print the verification summary")
+    a = sub.add_parser(
+        "all", help="regenerate everything under generated/ and print the verification summary",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Regenerate every committed output (equations, claims report, figures, C library, certificates)\n"
+                    "into a fresh folder and swap it in for --out in one step: an error leaves the old tree intact.\n"
+                    "Defaults: --out generated, the paper's Section 4 vehicle and gains (88).",
+        epilog="example:\n  pvtol-sym all --out /tmp/pvtol-out --mass 1.2 --inertia 0.05")
     a.add_argument("--out", default=str(DEFAULT_OUT), help="output folder (default %(default)s)")
     _add_params(a)
     commands["all"] = _cmd_all
 
-    v = sub.add_parser("verify", help="check every numbered equation and claim of the paper")
+    v = sub.add_parser(
+        "verify", help="check every numbered equation and claim of the paper",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Compare each printed equation of the paper with the derivation and compute a verdict on\n"
+                    "each corollary, theorem and Section 4 observation (confirmed, corrected, conditional,\n"
+                    "refuted, unverified). Exit status 0 whatever the verdicts. Defaults: a brief table of all\n"
+                    "claims for the paper's vehicle and gains (88).",
+        epilog="examples:\n  pvtol-sym verify\n  pvtol-sym verify --claim thm3 --full\n"
+               "  pvtol-sym verify --json > claims.json")
     v.add_argument("--json", action="store_true", help="machine-readable report")
     v.add_argument("--full", action="store_true", help="print printed/derived forms and details too")
     v.add_argument("--claim", action="append", metavar="ID", help="only this claim (repeatable), e.g. thm3")
     _add_params(v)
     commands["verify"] = _cmd_verify
 
-    c = sub.add_parser("codegen", help="write the embeddable C controller library (generated/c/)")
+    c = sub.add_parser(
+        "codegen", help="write the embeddable C controller library (generated/c/)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Write the C99 controller library (pvtol_controller.c/.h, the CasADi kernels, and\n"
+                    "PVTOL_PARAMS_DEFAULT for the given vehicle) into --out, replaced atomically; see\n"
+                    "docs/c-api.md. Defaults: --out generated/c, the paper's vehicle and gains (88).",
+        epilog="example:\n  pvtol-sym codegen --out my_vehicle_c --mass 1.2 --inertia 0.05")
     c.add_argument("--out", default=str(DEFAULT_OUT / "c"), help="output folder (default %(default)s)")
     _add_params(c)
     commands["codegen"] = _cmd_codegen
 
-    b = sub.add_parser("bench", help="time the generated C controller against hand-written C, CasADi and numpy")
+    b = sub.add_parser(
+        "bench", help="time the generated C controller against hand-written C, CasADi and numpy",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Compile the generated controller (double and float builds) and a hand-written one, time\n"
+                    "them on the same inputs in alternating windows, and time CasADi and numpy from Python\n"
+                    "(docs/performance.md). Defaults: --calls 50000, --repeats 201, the first of cc, gcc, clang.",
+        epilog="example:\n  pvtol-sym bench --calls 20000 --repeats 51 --cc clang")
     b.add_argument("--calls", type=_positive_int, default=50_000, help="C calls per timing (default %(default)s)")
     b.add_argument("--repeats", type=_positive_int, default=201, help="timings per variant (default %(default)s)")
     b.add_argument("--cc", default=None, help="C compiler (default: cc, gcc or clang on PATH)")
     _add_params(b)
     commands["bench"] = _cmd_bench
 
-    sm = sub.add_parser("simulate", help="fly the closed loop: the paper's Section 4 scenario, tracking, replays")
+    sm = sub.add_parser(
+        "simulate", help="fly the closed loop: the paper's Section 4 scenario, tracking, replays",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Integrate the nonlinear closed loop (DOP853, rtol = atol = 1e-10) under the corrected law\n"
+                    "and summarise the run; it stops if the thrust reaches the singularity u = 0. Defaults: the\n"
+                    "paper's Section 4 run (hover at the origin, set-point (-1, 1.5) m, 25 s, output every 0.01 s).",
+        epilog="examples:\n  pvtol-sym simulate --plot run.png\n  pvtol-sym simulate --scenario circle --json\n"
+               "  pvtol-sym simulate --from-claim thm3")
     sm.add_argument("--scenario", choices=SIM_SCENARIOS, default="paper",
                     help="paper (Section 4 step, default), circle, figure8 or transition")
     sm.add_argument("--t-final", type=_positive_float, default=None, metavar="S",
@@ -310,7 +343,15 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     commands["simulate"] = _cmd_simulate
 
 
-    r = sub.add_parser("region", help="certified regions of the altitude subsystem vs the exact limit")
+    r = sub.add_parser(
+        "region", help="certified regions of the altitude subsystem vs the exact limit",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Compute the exact limit (the largest ball of altitude errors that keeps u > u_min), quadratic\n"
+                    "SDP and SOS Lyapunov level sets, each checked in exact arithmetic, and the verdicts on the\n"
+                    "paper's regions (76), (82) (docs/regions.md). Defaults: u_min 0, the ball and volume\n"
+                    "objectives, no decay, 20000 volume samples, the paper's vehicle and gains (88).",
+        epilog="examples:\n  pvtol-sym region\n"
+               "  pvtol-sym region --u-min 2 --objective direction --direction 0,0,1,0 --json")
     r.add_argument("--json", action="store_true", help="machine-readable report")
     r.add_argument("--u-min", default="0", help="thrust floor u_min [N] (default %(default)s: the singularity)")
     r.add_argument("--objective", choices=["ball", "volume", "direction"], default=None,
@@ -323,7 +364,13 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     _add_params(r)
     commands["region"] = _cmd_region
 
-    c = sub.add_parser("check-certificate", help="re-check a certificate file exactly (exit 0/1/2)")
+    c = sub.add_parser(
+        "check-certificate", help="re-check a certificate file exactly (exit 0/1/2)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Re-check a certificate file from scratch in exact rational arithmetic, trusting nothing\n"
+                    "computed by a solver. Exit 0 verified, 1 a check failed (named), 2 unreadable or inconsistent.\n"
+                    "Defaults: none; the file names its own vehicle, so no vehicle options are taken.",
+        epilog="example:\n  pvtol-sym check-certificate generated/certificates/sos-6.json")
     c.add_argument("file", help="a certificates/*.json file")
     commands["check-certificate"] = _cmd_check_certificate
 

@@ -20,8 +20,9 @@ from pvtol_sym.core.params import Params
 
 __all__ = ["PINNED_TOOLS", "Stage", "manifest", "regenerate", "stages"]
 
-#: Packages whose version changes the bytes of some generated file (pinned in pyproject.toml).
-PINNED_TOOLS = ("sympy", "casadi", "numpy", "scipy", "matplotlib", "cvxpy", "clarabel", "scs")
+#: Packages whose version changes the bytes of some generated file (pinned in constraints.txt; Pillow writes
+#: matplotlib's PNG files).
+PINNED_TOOLS = ("sympy", "casadi", "numpy", "scipy", "matplotlib", "pillow", "cvxpy", "clarabel", "scs")
 
 
 @dataclass(frozen=True)
