@@ -53,4 +53,4 @@ html_static_path = ["_static"]
 html_css_files = ["pvtol.css"]
 html_title = f"pvtol-sym {release}"
 html_theme_options = {"description": "The paper 'PVTOL Exact Linearization Control', re-derived and checked",
-                      "fixed_sidebar": True, "page_width": "1100px", "sidebar_width": "240px"}
+                      "fixed_sidebar": True, "page_width": "1280px", "sidebar_width": "240px"}
