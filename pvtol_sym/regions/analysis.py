@@ -214,7 +214,7 @@ def analyse(
         Required exponential decay rate of the quadratic certificates [1/s] (0: invariance only).
     sos_degrees, sos_volume_degrees : sequences of int
         Degrees of the SOS certificates that maximise the ball, and the volume in the sampling box; empty
-        to skip (they take most of the time: about 1 s each at degree 4, 10 s at degree 6).
+        to skip (they take most of the time, degree 6 the most).
     volume_samples : int
         Monte Carlo samples for the volume ratios (0 skips them).
     seed : int
