@@ -19,7 +19,7 @@ import pvtol_sym  # noqa: E402
 
 project = "pvtol-sym"
 author = "pvtol-sym developers"
-copyright = "pvtol-sym developers (MIT licence)"  # noqa: A001
+copyright = "pvtol-sym developers (MIT licence)"
 release = version = pvtol_sym.__version__
 
 extensions = [

@@ -23,7 +23,7 @@ import shutil
 import time
 import traceback
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 from docutils import nodes
 from docutils.parsers.rst import directives
@@ -36,7 +36,7 @@ logger = logging.getLogger(__name__)
 
 class ExecuteDirective(SphinxDirective):
     has_content = True
-    option_spec = {"show": directives.unchanged, "alt": directives.unchanged}
+    option_spec: ClassVar[dict[str, Any]] = {"show": directives.unchanged, "alt": directives.unchanged}
 
     def run(self) -> list[nodes.Node]:
         env = self.env
