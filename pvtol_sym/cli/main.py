@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import signal
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -332,9 +334,79 @@ def _positive_float(text: str) -> float:
     return v
 
 
+#: Exit statuses of an interrupted run (the shell's 128 + signal number).
+EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
+EXIT_BROKEN_PIPE = 141
+
+
+class _Terminated(BaseException):
+    """Raised by the SIGTERM handler, so that every ``finally``/``except`` cleanup (the atomic writers') runs."""
+
+
+def _on_sigterm(signum: int, frame: object) -> NoReturn:
+    raise _Terminated
+
+
+def _is_number_list(text: str) -> bool:
+    """``-1``, ``-1,1.5``, ``-inf``: a value a user means as numbers, not as an option."""
+    if not text.startswith("-") or text.startswith("--") or len(text) < 2:
+        return False
+    try:
+        [float(t) for t in text.split(",")]
+    except ValueError:
+        return False
+    return True
+
+
+def _attach_negative_values(ap: argparse.ArgumentParser, argv: list[str]) -> list[str]:
+    """Glue a negative number (list) to the option before it: ``--target -1,1.5`` -> ``--target=-1,1.5``.
+
+    argparse reads any token that starts with ``-`` as an option, so ``--target -1,1.5`` (the paper's own
+    set-point) would fail with "expected one argument". Only options that take one value are joined, and only
+    when the next token parses as numbers, so flags and real options are untouched.
+    """
+    takes_value: set[str] = set()
+
+    def collect(p: argparse.ArgumentParser) -> None:
+        for act in p._actions:
+            if isinstance(act, argparse._SubParsersAction):
+                for subp in act.choices.values():
+                    collect(subp)
+            elif act.option_strings and act.nargs is None:
+                takes_value.update(act.option_strings)
+
+    collect(ap)
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        tok = argv[i]
+        if tok == "--":  # everything after is positional
+            out.extend(argv[i:])
+            break
+        if tok in takes_value and i + 1 < len(argv) and _is_number_list(argv[i + 1]):
+            out.append(f"{tok}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(tok)
+        i += 1
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one ``pvtol-sym`` command; returns the exit status.
+
+    0 success, 1 a certificate not verified, 2 bad input (one line saying what to change), 3 a solver failure
+    on valid input, 130 Ctrl-C, 141 a closed output pipe, 143 SIGTERM (temporary files removed in every case).
+    """
     ap, commands = _build_parser()
-    args = ap.parse_args(argv)
+    raw = list(sys.argv[1:] if argv is None else argv)
+    args = ap.parse_args(_attach_negative_values(ap, raw))
+    previous = None
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread (e.g. main() called from a worker thread): leave SIGTERM alone
+        previous = None
     try:
         return commands[args.command](args)
     except InputError as exc:
@@ -343,6 +415,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SolverError as exc:
         print(f"pvtol-sym: solver error: {exc}", file=sys.stderr)
         return EXIT_SOLVER
+    except KeyboardInterrupt:
+        print("pvtol-sym: interrupted (Ctrl-C); no partial output was kept", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except _Terminated:
+        print("pvtol-sym: terminated (SIGTERM); no partial output was kept", file=sys.stderr)
+        return EXIT_TERMINATED
+    except BrokenPipeError:
+        # The reader went away (``| head -1``): say nothing, and keep Python from complaining at exit
+        # when it flushes the dead stdout.
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return EXIT_BROKEN_PIPE
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -29,12 +29,14 @@ import sympy as sp
 from scipy.optimize import brentq, minimize_scalar
 
 from pvtol_sym.core import exact
+from pvtol_sym.core.errors import InputError, SolverError
 from pvtol_sym.core.params import Params, channel_matrix
 
 __all__ = [
     "FLOAT_ALLOWANCE",
     "ExactLimit",
     "Peak",
+    "TAIL_FRACTIONS",
     "TailBound",
     "ThrustConstraint",
     "admissible",
@@ -184,36 +186,82 @@ class TailBound:
     exact_checked: bool
 
 
-def tail_bound(a: Array, c: Array, fraction_of_decay: float = 0.9) -> TailBound:
-    """Build and exactly check the :class:`TailBound` for ``exp(A^T t) c`` (raises ``ValueError`` if A unstable)."""
-    a = np.asarray(a, dtype=float)
-    decay = -float(np.max(np.linalg.eigvals(a).real))
-    if not decay > 0:
-        raise ValueError("the closed loop is not Hurwitz")
-    alpha_q = exact.round_fraction(fraction_of_decay * decay, 6)
-    alpha = float(alpha_q)
-    shifted = a + alpha * np.eye(a.shape[0])
-    # (A + alpha I) P + P (A + alpha I)^T = -I  =>  A P + P A^T + 2 alpha P = -I.
-    p_f = sla.solve_continuous_lyapunov(shifted, -np.eye(a.shape[0]))
-    p_f = 0.5 * (p_f + p_f.T)
+#: Fractions of the slowest decay rate tried in turn for the tail bound's rate ``alpha``: near a repeated
+#: pole (a Jordan block) ``P`` grows like ``(decay - alpha)^-(2n-1)``, so a smaller ``alpha`` is better conditioned.
+TAIL_FRACTIONS = (0.9, 0.7, 0.5, 0.3, 0.1)
+
+
+def _tail_candidate(a: Array, alpha: float) -> tuple[list[list[Fraction]], Fraction] | None:
+    """An exactly checked ``(P, mu)`` for the rate ``alpha``, or None if the floating-point P fails the check.
+
+    ``P`` is solved on the balanced matrix ``T^-1 A T`` (``T`` a diagonal of powers of two from
+    :func:`scipy.linalg.matrix_balance`, so that poles far from 1 in size do not wreck the solve) and mapped
+    back exactly; its entries are the exact binary values of the floats (no decimal rounding to lose).
+    """
     n = a.shape[0]
-    pq = [[exact.round_fraction(p_f[i, j], 12) for j in range(n)] for i in range(n)]
-    for i in range(n):
-        for j in range(i):
-            pq[i][j] = pq[j][i]
+    _, t_bal = sla.matrix_balance(a, permute=False, separate=True)
+    scale = np.asarray(t_bal[0], dtype=float)  # a = diag(scale) @ balanced @ diag(1/scale)
+    bal = a / scale[:, None] * scale[None, :]
+    # (B + alpha I) Pb + Pb (B + alpha I)^T = -I  =>  A P + P A^T + 2 alpha P = -(T I T) < 0 for P = T Pb T.
+    pb = sla.solve_continuous_lyapunov(bal + alpha * np.eye(n), -np.eye(n))
+    pb = pb / np.max(np.abs(pb))  # homogeneous in P: an O(1) scale keeps the exact numbers tame
+    p_f = pb * scale[:, None] * scale[None, :]
+    p_f = 0.5 * (p_f + p_f.T)
+    if not np.all(np.isfinite(p_f)):
+        return None
+    ev = np.linalg.eigvalsh(p_f)
+    if not ev[0] > 0:
+        return None
+    pq = [[exact.frac_from_float(float(p_f[min(i, j), max(i, j)])) for j in range(n)] for i in range(n)]
     aq = [[exact.frac_from_float(float(a[i, j])) for j in range(n)] for i in range(n)]
+    alpha_q = exact.frac_from_float(alpha)
     lyap = exact.mat_add(exact.mat_mul(aq, pq), exact.mat_mul(pq, exact.mat_transpose(aq)))
     lyap = exact.mat_add(lyap, exact.mat_scale(2 * alpha_q, pq))
-    ok = exact.is_positive_definite(exact.mat_scale(Fraction(-1), lyap))
-    mu_q = exact.round_fraction(0.999 * float(np.min(np.linalg.eigvalsh(p_f))), 6)
+    if not exact.is_positive_definite(exact.mat_scale(Fraction(-1), lyap)):
+        return None
+    mu_q = exact.frac_from_float(0.999 * float(ev[0]))
     shifted_p = [[pq[i][j] - (mu_q if i == j else 0) for j in range(n)] for i in range(n)]
-    ok = ok and mu_q > 0 and exact.is_positive_definite(shifted_p)
-    if not ok:  # pragma: no cover - only for ill-conditioned gains
-        raise ValueError("could not certify an exponential tail bound for these gains")
-    cq = [exact.frac_from_float(float(x)) for x in c]
-    cpc = sum((cq[i] * pq[i][j] * cq[j] for i in range(n) for j in range(n)), Fraction(0))
-    k = math.sqrt(float(cpc / mu_q)) * (1 + 1e-12)
-    return TailBound(alpha=alpha, k=k, exact_checked=True)
+    if not (mu_q > 0 and exact.is_positive_definite(shifted_p)):
+        return None
+    return pq, mu_q
+
+
+def tail_bound(a: Array, c: Array, fraction_of_decay: float | None = None) -> TailBound:
+    """Build and exactly check the :class:`TailBound` for ``exp(A^T t) c``.
+
+    ``alpha`` is ``fraction_of_decay`` times the slowest decay rate (default: the first of
+    :data:`TAIL_FRACTIONS` whose ``P`` passes the exact check).
+
+    Raises
+    ------
+    ValueError
+        If ``A`` is not Hurwitz.
+    SolverError
+        If no tried rate gives an exactly checked ``P`` (the closed loop is too ill-conditioned: the message
+        names the condition number of ``A``'s eigenvectors).
+    """
+    a = np.asarray(a, dtype=float)
+    eig = np.linalg.eigvals(a)
+    decay = -float(np.max(eig.real))
+    if not decay > 0:
+        raise ValueError("the closed loop is not Hurwitz")
+    fractions = TAIL_FRACTIONS if fraction_of_decay is None else (float(fraction_of_decay),)
+    n = a.shape[0]
+    for frac in fractions:
+        alpha = frac * decay
+        found = _tail_candidate(a, alpha)
+        if found is None:
+            continue
+        pq, mu_q = found
+        cq = [exact.frac_from_float(float(x)) for x in c]
+        cpc = sum((cq[i] * pq[i][j] * cq[j] for i in range(n) for j in range(n)), Fraction(0))
+        k = math.sqrt(float(cpc / mu_q)) * (1 + 1e-12)
+        return TailBound(alpha=float(exact.frac_from_float(alpha)), k=k, exact_checked=True)
+    raise SolverError(
+        "could not certify an exponential tail bound ||exp(A^T t) c|| <= k exp(-alpha t) for these gains "
+        f"(tried alpha = {', '.join(f'{f:g}' for f in fractions)} x the slowest decay rate {decay:.3g} 1/s; "
+        f"poles {', '.join(f'{complex(z).real:.4g}' for z in eig)}): spread the poles less"
+    )
 
 
 @dataclass(frozen=True)
@@ -242,15 +290,28 @@ class Peak:
         return self.upper - self.gain
 
 
-def _gains_on(a_t: Array, c: Array, t0: float, dt: float, n: int) -> Array:
-    """``||exp(A^T t) c||^2`` at ``t0 + i dt``, ``i = 0..n``."""
-    w = sla.expm(a_t * t0) @ c
-    step = sla.expm(a_t * dt)
-    out = np.empty(n + 1)
-    for i in range(n + 1):
-        out[i] = float(w @ w)
-        w = step @ w
-    return out
+#: Most grid points of one pass of :func:`peak_output_gain` (memory: about 48 bytes a point; the first pass needs
+#: ``horizon * sqrt(kappa / 0.08)`` points, which grows with the ratio of the fastest to the slowest pole).
+MAX_GRID = 2_000_000
+_BASE = 128
+
+
+def _orbit(a_t: Array, w0: Array, d: float, n: int) -> Array:
+    """``exp(A^T i d) w0`` for ``i = 0..n`` (rows), each a product of at most four matrix exponentials.
+
+    ``i`` is written in base 128 and ``exp(A^T i d)`` is the product of one exponential per digit, so the
+    floating-point error does not grow with ``n`` (a plain recurrence would multiply ``n`` rounded steps).
+    """
+    low = np.stack([sla.expm(a_t * (j * d)) for j in range(_BASE)]) @ w0  # (128, 4)
+    n_hi = n // _BASE + 1
+    hi = np.broadcast_to(np.eye(a_t.shape[0]), (n_hi, *a_t.shape)).copy()
+    q = np.arange(n_hi)
+    span = _BASE
+    while span < n_hi * _BASE:
+        mats = np.stack([sla.expm(a_t * (j * span * d)) for j in range(_BASE)])
+        hi = np.einsum("kab,kbc->kac", mats[(q * _BASE // span) % _BASE], hi)
+        span *= _BASE
+    return np.einsum("qab,jb->qja", hi, low).reshape(-1, w0.size)[: n + 1]
 
 
 def peak_output_gain(a: Array, c: Array, t_max: float | None = None, n_grid: int = 4000, rtol: float = 1e-10) -> Peak:
@@ -272,37 +333,49 @@ def peak_output_gain(a: Array, c: Array, t_max: float | None = None, n_grid: int
         horizon = max(horizon, float(t_max))
     a_t = a.T
     kappa = 2.0 * float(np.linalg.norm(a, 2) ** 2 + np.linalg.norm(a @ a, 2)) * (1 + 1e-12)
-    intervals = [(0.0, horizon)]
-    n = n_grid
+    # Spacing from the curvature bound (kappa d^2 / 8 <= 0.01), so fast poles get a fine enough grid.
+    n = max(n_grid, math.ceil(horizon / math.sqrt(0.08 / kappa)))
+    if n > MAX_GRID:
+        poles = np.linalg.eigvals(a)
+        raise SolverError(
+            f"the peak search needs {n:.3g} grid points (limit {MAX_GRID:.0e}, about {48 * n / 1e9:.2g} GB): "
+            f"horizon {horizon:.4g} s from the slowest pole ({float(np.max(poles.real)):.3g}) and spacing "
+            f"{math.sqrt(0.08 / kappa):.2g} s from ||A|| = {np.linalg.norm(a, 2):.3g} (fastest pole "
+            f"{float(np.min(poles.real)):.3g}); choose gains whose poles lie closer together or nearer -1"
+        )
+    d = horizon / n
+    starts = c[None, :].astype(float)
+    los = np.zeros(1)
     best_f, best_t = c_norm**2, 0.0
     f_cap = math.inf
     upper_f = math.inf
-    spacing = horizon / n
+    spacing = d
+    first = True
     for _ in range(12):
-        cand: list[tuple[float, float]] = []
-        bounds: list[float] = []
-        for lo, hi in intervals:
-            d = (hi - lo) / n
-            spacing = min(spacing, d)
-            fs = _gains_on(a_t, c, lo, d, n)
-            i = int(np.argmax(fs))
-            if fs[i] > best_f:
-                best_f, best_t = float(fs[i]), lo + i * d
-            if not math.isfinite(f_cap):
-                shrink = 1.0 - kappa * d * d / 8.0
-                if shrink <= 0:
-                    raise ValueError("grid too coarse for the curvature bound; raise n_grid")
-                f_cap = float(np.max(fs)) / shrink
-            pair = np.maximum(fs[:-1], fs[1:]) + kappa * f_cap * d * d / 8.0
-            for j in range(n):
-                bounds.append(float(pair[j]))
-                cand.append((lo + j * d, lo + (j + 1) * d))
-        upper_f = max(bounds)
-        keep = [iv for iv, ub in zip(cand, bounds, strict=True) if ub >= best_f]
-        if (upper_f - best_f) <= rtol * best_f or not keep:
+        if first:
+            ws = _orbit(a_t, c, d, n)[None, :, :]  # (1, n+1, 4)
+        else:  # refine each kept interval from its (accurately known) left end
+            steps = np.stack([sla.expm(a_t * (j * d)) for j in range(n + 1)])
+            ws = np.einsum("jab,kb->kja", steps, starts)  # (K, n+1, 4)
+        first = False
+        fs = np.einsum("kja,kja->kj", ws, ws)
+        spacing = min(spacing, d)
+        k_i, j_i = np.unravel_index(int(np.argmax(fs)), fs.shape)
+        if fs[k_i, j_i] > best_f:
+            best_f, best_t = float(fs[k_i, j_i]), float(los[k_i] + j_i * d)
+        if not math.isfinite(f_cap):
+            shrink = 1.0 - kappa * d * d / 8.0
+            f_cap = float(np.max(fs)) / shrink
+        pair = np.maximum(fs[:, :-1], fs[:, 1:]) + kappa * f_cap * d * d / 8.0  # (K, n)
+        upper_f = float(np.max(pair))
+        keep = pair >= best_f
+        if (upper_f - best_f) <= rtol * best_f or not np.any(keep):
             break
-        intervals = keep
+        kk, jj = np.nonzero(keep)
+        starts = ws[kk, jj]
+        los = los[kk] + jj * d
         n = 20
+        d = d / n
     # Polish the lower end with a bounded scalar search around the best grid point.
     span = max(spacing, 1e-9)
     lo, hi = max(best_t - span, 0.0), best_t + span
