@@ -150,14 +150,23 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         return 0
     print(title)
     print(res.summary())
-    st = summary["settling_time"]
-    print(
-        f"u in [{summary['u_min']:.6g}, {summary['u_max']:.6g}] N, max |theta| = {summary['theta_max_abs']:.6g} rad, "
-        f"settling time (2 % band) = {'not settled' if st is None else f'{st:.4f} s'}"
-    )
+    st, word = summary["settling_time"], summary["settling"]
+    if word == "already settled":
+        settle = (f"already settled (position error at most {summary['max_position_error']:.2g} m throughout, "
+                  f"below the noise floor {summary['settling_noise_floor']:.2g} m)")
+    elif word == "settled":
+        settle = f"settling time (2 % of the peak error {summary['max_position_error']:.3g} m) = {st:.4f} s"
+    else:
+        settle = "settling time: not settled within the run"
+    print(f"thrust u over the run in [{summary['u_min']:.6g}, {summary['u_max']:.6g}] N, "
+          f"max |theta| = {summary['theta_max_abs']:.6g} rad, {settle}")
     print("final state [x, x', z, z', theta, theta', u, u'] = " + ", ".join(f"{v:.6g}" for v in summary["final_state"]))
     if args.plot is not None:
         print(f"wrote {args.plot}")
+    if res.status.startswith("solver failed"):
+        print(f"pvtol-sym: solver error: the integrator stopped at t = {res.t[-1]:.6g} s: {res.status} "
+              "(the vehicle's numbers may overflow double precision)", file=sys.stderr)
+        return EXIT_SOLVER
     return 0
 
 

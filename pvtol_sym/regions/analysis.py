@@ -32,6 +32,7 @@ from pvtol_sym.regions.certificates import extent, members
 from pvtol_sym.regions.sdp import check_decay, lyapunov_p, sdp_quadratic
 
 __all__ = [
+    "MAX_SAMPLES",
     "SOS_MARGINS",
     "Certified",
     "RegionReport",
@@ -42,6 +43,13 @@ __all__ = [
 ]
 
 Array = npt.NDArray[np.float64]
+#: Most Monte Carlo samples for the volume ratios: the samples and their flags take ~50 bytes each
+#: (the per-block work is constant), so this cap keeps a run under ~250 MB and a few minutes.
+MAX_SAMPLES = 5_000_000
+#: Bytes held per sample for the whole run (the points, 4 floats, plus flags and maxima).
+BYTES_PER_SAMPLE = 50
+_BLOCK = 65536
+_PROGRESS_FROM = 200_000
 #: Gram-matrix margins tried in turn for the SOS programmes until the exact check passes.
 SOS_MARGINS = (1e-7, 1e-6, 1e-5, 1e-4)
 
@@ -161,7 +169,8 @@ class RegionReport:
                 assert isinstance(ce, dict)
                 extra = f"; counterexample |e0| = {ce['norm']:.4f} reaches u = u_min at t = {ce['t_violation']:.4f} s"
             lines.append(f"paper {name}: ball radius {v['radius']:.4g} = {v['ratio']:.4f} r*: {word}{extra}")
-        lines.append("physical meaning (hover set-point, theta(0) = 0, other errors zero): exact limit | certified")
+        lines.append("one initial condition at a time (hover set-point, theta(0) = 0, the other errors zero), as the "
+                     "physical value at the edge of the safe range: exact limit | certified")
         for row in physical_table(self):
             lim, cer = row["exact_limit"], row["certified"]
             lim_s = "unbounded" if lim is None else f"{lim:.4g}"
@@ -169,6 +178,13 @@ class RegionReport:
             lines.append(f"  {row['quantity']:<48} {lim_s:>10} | {cer_s:>10} {row['unit']}")
         lines.extend(f"error: {e}" for e in self.errors)
         return lines
+
+
+def _limit(p: Params, u_min: float) -> linear.ExactLimit:
+    try:
+        return linear.exact_limit(p, u_min)
+    except ValueError as exc:  # pragma: no cover - Params admits only Hurwitz gains
+        raise InputError(str(exc)) from None
 
 
 def _quadratic(p: Params, name: str, pm: Array, u_min: float, decay: float, solver: str) -> Certified:
@@ -205,9 +221,15 @@ def analyse(
     except ValueError as exc:
         raise InputError(str(exc)) from None
     check_decay(p, decay)
-    rep = RegionReport(p, u_min, linear.exact_limit(p, u_min))
     if volume_samples < 0:
         raise InputError(f"samples must be >= 0, got {volume_samples}")
+    if volume_samples > MAX_SAMPLES:
+        raise InputError(
+            f"samples: {volume_samples} would hold about {volume_samples * BYTES_PER_SAMPLE / 1e9:.2g} GB "
+            f"({BYTES_PER_SAMPLE} bytes a sample) and run for a long time; at most {MAX_SAMPLES} "
+            f"(standard error of a ratio ~ 1/sqrt(samples))"
+        )
+    rep = RegionReport(p, u_min, _limit(p, u_min))
     rep.results.append(_quadratic(p, "paper", lyapunov_p(p, lyapunov_q), u_min, 0.0, "lyapunov"))
     objs = ["ball", "volume"] if objective is None else ["ball", objective]
     if objective is None and direction is not None:
@@ -255,16 +277,15 @@ def analyse(
 #: (quantity, error direction, unit, conversion from the error coordinate s to the physical value) at a hover
 #: set-point with theta(0) = 0 and the x channel at rest; the other errors are zero (u(0) = m g, u'(0) = 0).
 _PHYSICAL: tuple[tuple[str, int, float, str], ...] = (
-    ("altitude error z(0) - z_d, start above the target", 0, 1.0, "m"),
-    ("altitude error z(0) - z_d, start below the target", 0, -1.0, "m"),
-    ("climb rate z'(0), upwards", 1, 1.0, "m/s"),
-    ("climb rate z'(0), downwards", 1, -1.0, "m/s"),
-    ("initial thrust u(0), above m g", 2, 1.0, "N"),
-    ("initial thrust u(0), below m g", 2, -1.0, "N"),
-    ("initial thrust rate u'(0), increasing", 3, 1.0, "N/s"),
-    ("initial thrust rate u'(0), decreasing", 3, -1.0, "N/s"),
+    ("z(0) - z_d above the target: largest safe value", 0, 1.0, "m"),
+    ("z(0) - z_d below the target: most negative safe value", 0, -1.0, "m"),
+    ("climb rate z'(0) upwards: largest safe value", 1, 1.0, "m/s"),
+    ("climb rate z'(0) downwards: most negative safe value", 1, -1.0, "m/s"),
+    ("thrust u(0) above m g: highest safe thrust", 2, 1.0, "N"),
+    ("thrust u(0) below m g: lowest safe thrust", 2, -1.0, "N"),
+    ("thrust rate u'(0) increasing: highest safe rate", 3, 1.0, "N/s"),
+    ("thrust rate u'(0) decreasing: most negative safe rate", 3, -1.0, "N/s"),
 )
-
 
 
 def physical_table(rep: RegionReport) -> list[dict[str, object]]:
@@ -321,18 +342,30 @@ def volume_ratios(rep: RegionReport, n: int = 20000, seed: int = 5) -> None:
     widths = volume_box(rep.params, rep.u_min, rep.limit.radius)
     rng = np.random.default_rng(seed)
     pts = rng.uniform(-1.0, 1.0, size=(n, 4)) * widths
-    inside, _ = linear.admissible(rep.params, pts, rep.u_min)
+    certs = [r for r in rep.results if r.verified]
+    inside = np.zeros(n, dtype=bool)
+    union = np.zeros(n, dtype=bool)
+    counts = [0] * len(certs)
+    # Blocks of samples: the SOS membership test holds ~1.7 kB per sample, so memory stays flat in n.
+    from pvtol_sym.core.progress import Progress
+
+    with Progress(math.ceil(n / _BLOCK), "volume samples", enabled=None if n > _PROGRESS_FROM else False) as bar:
+        for s0 in range(0, n, _BLOCK):
+            blk = pts[s0 : s0 + _BLOCK]
+            ins, _ = linear.admissible(rep.params, blk, rep.u_min)
+            inside[s0 : s0 + _BLOCK] = ins
+            for i, r in enumerate(certs):
+                mem = members(r.cert, blk)
+                union[s0 : s0 + _BLOCK] |= mem
+                counts[i] += int(np.count_nonzero(mem & ins))
+            bar.update(note=f"{min(s0 + _BLOCK, n)} of {n}")
     n_lim = int(np.count_nonzero(inside))
     rep.volume_box = [float(w) for w in widths]
     rep.volume_samples = n
     rep.volume_limit_fraction = n_lim / n
-    union = np.zeros(n, dtype=bool)
-    for r in rep.results:
-        if not r.verified or n_lim == 0:
+    for r, k in zip(certs, counts, strict=True):
+        if n_lim == 0:
             continue
-        mem = members(r.cert, pts)
-        union |= mem
-        k = int(np.count_nonzero(mem & inside))
         ratio = k / n_lim
         r.volume_ratio = ratio
         r.volume_ratio_se = math.sqrt(max(ratio * (1 - ratio), 1.0 / n_lim) / n_lim)

@@ -469,19 +469,39 @@ def admissible(
     c, b = thrust_constraint(p, u_min)
     a = closed_loop(p)
     tb = tail_bound(a, c)
+    dt = _time_step(a, dt)
     norms = np.linalg.norm(e0, axis=1)
     rmax = float(np.max(norms)) if norms.size else 0.0
     horizon = max(math.log(max(tb.k * rmax / b, 1.0)) / tb.alpha, dt) + dt
-    ts = np.arange(0.0, horizon + dt, dt)
-    rows = output_rows(a, c, ts)
+    n_t = math.ceil(horizon / dt) + 1
+    _check_grid(n_t, horizon, dt, "the O_inf membership test")
+    rows = _orbit(a.T, np.asarray(c, dtype=float), dt, n_t)
     ymax = np.full(e0.shape[0], -np.inf)
-    for k in range(0, ts.size, 256):  # chunks over time: an (N, T) array would not fit for large N
-        ymax = np.maximum(ymax, np.max(e0 @ rows[k : k + 256].T, axis=1))
+    # Chunks over samples and time: an (N, T) array would not fit for large N.
+    for s0 in range(0, e0.shape[0], 4096):
+        blk = e0[s0 : s0 + 4096]
+        for k in range(0, rows.shape[0], 256):
+            ymax[s0 : s0 + 4096] = np.maximum(ymax[s0 : s0 + 4096], np.max(blk @ rows[k : k + 256].T, axis=1))
     # ||c^T A^2 exp(A t)|| <= ||A^2|| k exp(-alpha t) <= ||A^2|| k: a bound on y'' per unit ||e0||.
     slack = np.linalg.norm(a @ a, 2) * tb.k * norms * dt * dt / 8.0
     inside = ymax <= b
     uncertain = np.abs(ymax - b) <= slack
     return inside, uncertain
+
+
+def _time_step(a: Array, dt: float) -> float:
+    """``dt``, refined for fast closed loops: at most a twentieth of the fastest time constant."""
+    fastest = float(np.max(np.abs(np.linalg.eigvals(a))))
+    return min(float(dt), 0.05 / fastest) if fastest > 0 else float(dt)
+
+
+def _check_grid(n: int, horizon: float, dt: float, what: str) -> None:
+    if n > MAX_GRID:
+        raise SolverError(
+            f"{what} needs {n:.3g} time steps (limit {MAX_GRID:.0e}): horizon {horizon:.4g} s at spacing "
+            f"{dt:.2g} s; the closed-loop poles are too far apart (or too slow): choose gains whose poles lie "
+            "closer together"
+        )
 
 
 def first_violation_time(p: Params, e0: npt.ArrayLike, u_min: float = 0.0, t_max: float = 60.0) -> float | None:
@@ -517,8 +537,11 @@ def directional_limit(p: Params, d: npt.ArrayLike, u_min: float = 0.0, dt: float
     tb = tail_bound(a, c)
     nd = float(np.linalg.norm(d))
     horizon = max(math.log(max(tb.k * nd / max(b * 1e-6, 1e-300), 1.0)) / tb.alpha, 1.0)
-    ts = np.arange(0.0, horizon + dt, dt)
-    y = output_rows(a, c, ts) @ d
+    dt = _time_step(a, dt)
+    n_t = math.ceil(horizon / dt)
+    _check_grid(n_t, horizon, dt, "the directional limit")
+    ts = np.arange(n_t + 1) * dt
+    y = _orbit(a.T, np.asarray(c, dtype=float), dt, n_t) @ d
     i = int(np.argmax(y))
     res = minimize_scalar(
         lambda t: -float(c @ sla.expm(a * t) @ d),

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import warnings
 from dataclasses import dataclass
 
 import cvxpy as cp
@@ -215,7 +216,12 @@ def _solve(prob: cp.Problem, solver: str | None) -> tuple[str, str]:
     last = ("none", "not run")
     for name in order:
         try:
-            prob.solve(solver=name)
+            with warnings.catch_warnings():
+                # cvxpy warns "Solution may be inaccurate" for an inaccurate status; that status is not
+                # accepted here (only OPTIMAL is, and every certificate is then checked exactly), so the
+                # warning would only be noise on the user's terminal.
+                warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
+                prob.solve(solver=name)
         except cp.error.SolverError as exc:
             last = (name, f"solver error: {exc}")
             continue

@@ -22,8 +22,8 @@ import numpy.typing as npt
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from pvtol_sym.core.errors import InputError
-from pvtol_sym.core.params import Params
+from pvtol_sym.core.errors import InputError, SolverError
+from pvtol_sym.core.params import Params, channel_matrix
 from pvtol_sym.dynamics import numeric
 from pvtol_sym.dynamics.laws import LAW_NAMES, Law, named_law
 
@@ -31,8 +31,10 @@ __all__ = [
     "ATOL",
     "DECAY_FIT_SPAN",
     "LATE_WINDOW",
+    "MAX_RHS_EVALS",
     "RTOL",
     "SETTLING_BAND",
+    "SETTLING_NOISE",
     "Reference",
     "SimResult",
     "constant_reference",
@@ -55,8 +57,19 @@ ATOL = 1e-10
 DECAY_FIT_SPAN = (4.0, 14.0)
 #: The last this many seconds of a run give the "late" error amplitude (at least one period of every scenario).
 LATE_WINDOW = 20.0
+#: Most right-hand-side evaluations of one run (about 1 min at ~0.1 ms each). DOP853 at rtol = atol = 1e-10
+#: needs ~15 evaluations per unit of ``t_final * |fastest closed-loop pole|`` (measured: 13 for poles at -5
+#: and -20, 21 for eq 88), so a run that would need more is refused before it starts, and one that needs
+#: more than planned is stopped at this count.
+MAX_RHS_EVALS = 500_000
+#: Evaluations per unit of ``t_final * |fastest pole|`` in the up-front estimate (with 1000 for the start).
+EVALS_PER_POLE_TIME = 15.0
 #: Settling band: the position error must stay within this fraction of its peak (see :func:`settling_time`).
 SETTLING_BAND = 0.02
+#: Position errors below this fraction of the run's length scale (the largest reference or start position,
+#: at least 1 m) are integrator noise (rtol = atol = 1e-10 leaves ~1e-9): a run whose error never leaves that
+#: floor is "already settled", and no band is drawn below it.
+SETTLING_NOISE = 1e-8
 
 
 def constant_reference(r: npt.ArrayLike) -> Reference:
@@ -156,6 +169,17 @@ def _check_horizon(t_final: float, dt: float) -> tuple[float, float]:
     return float(t_final), float(dt)
 
 
+class _TooLong(Exception):
+    def __init__(self, t: float) -> None:
+        super().__init__(t)
+        self.t = float(t)
+
+
+def _fastest_pole(p: Params) -> float:
+    """Largest ``|pole|`` of the two closed-loop channels [1/s] (the error dynamics are exactly linear)."""
+    return max(float(np.max(np.abs(np.linalg.eigvals(channel_matrix(k))))) for k in (p.k_alt, p.k_tra))
+
+
 def _reference_values(ref: Reference, t: Array) -> Array:
     evaluate = getattr(ref, "evaluate", None)
     if callable(evaluate):
@@ -216,6 +240,16 @@ def simulate(
         raise InputError(f"u_eps must be a positive finite thrust, got {u_eps!r}")
     if abs(s0[6]) <= eps:
         raise InputError(f"initial thrust |u(0)| = {abs(s0[6]):.3g} N is at the singularity (u_eps = {eps:.3g} N)")
+    fastest = _fastest_pole(p)
+    planned = EVALS_PER_POLE_TIME * t_final * fastest + 1000
+    if planned > MAX_RHS_EVALS:
+        t_ok = (MAX_RHS_EVALS - 1000) / (EVALS_PER_POLE_TIME * fastest)
+        raise InputError(
+            f"a run of {t_final:g} s with the fastest closed-loop pole at {-fastest:.4g} 1/s needs about "
+            f"{planned:.3g} right-hand-side evaluations (limit {MAX_RHS_EVALS}, ~1 min): shorten --t-final to "
+            f"at most {t_ok:.3g} s or choose slower gains"
+        )
+    evals = [0]
 
     def law(s: Array, r: Array) -> Array:
         if control is not None:
@@ -223,6 +257,9 @@ def simulate(
         return numeric.control(p, s, r, feedforward)
 
     def rhs(t: float, s: Array) -> Array:
+        evals[0] += 1
+        if evals[0] > MAX_RHS_EVALS:
+            raise _TooLong(t)
         return numeric.dynamics(p, s, law(s, ref(t)))
 
     # Signed, not abs(u) - eps: a step that carries u from +0.1 to -0.1 leaves |u| - eps positive at both
@@ -237,20 +274,28 @@ def simulate(
 
     n = round(t_final / dt)
     grid = np.linspace(0.0, t_final, n + 1)
-    with np.errstate(over="ignore", invalid="ignore"):
-        sol = solve_ivp(
-            rhs,
-            (0.0, t_final),
-            s0,
-            method="DOP853",
-            t_eval=grid,
-            events=near_zero,
-            rtol=rtol,
-            atol=atol,
-            dense_output=True,
-        )
-    t = sol.t
-    states = sol.y.T
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            sol = solve_ivp(
+                rhs,
+                (0.0, t_final),
+                s0,
+                method="DOP853",
+                t_eval=grid,
+                events=near_zero,
+                rtol=rtol,
+                atol=atol,
+                dense_output=True,
+            )
+    except _TooLong as exc:
+        raise SolverError(
+            f"stopped after {MAX_RHS_EVALS} right-hand-side evaluations at t = {exc.t:.4g} s of {t_final:g} s "
+            f"(the closed loop is stiffer than its poles suggest); shorten --t-final or loosen the gains"
+        ) from None
+    t = np.asarray(sol.t, dtype=float)
+    states = np.asarray(sol.y, dtype=float).reshape(8, -1).T
+    if t.size == 0:  # the solver failed on its first step (e.g. overflow for an extreme vehicle)
+        t, states = np.zeros(1), s0[None, :].copy()
     singular = sol.status == 1 and len(sol.t_events[0]) > 0
     t_sing = float(sol.t_events[0][0]) if singular else None
     s_sing = np.asarray(sol.y_events[0][0], dtype=float) if singular else None
@@ -296,7 +341,9 @@ def settling_time(res: SimResult, band: float = SETTLING_BAND) -> float | None:
     """Time after which the position error stays within ``band`` times its peak.
 
     The position error is ``E(t) = ||(x - x_d, z - z_d)||_2``, its peak ``E_max = max E`` over the output
-    grid. The settling time is the smallest ``t_s`` with ``E(t) <= band * E_max`` for all ``t`` in
+    grid. Errors under :func:`noise_floor` are integrator noise: if ``E`` never exceeds it the run is already
+    settled (0 is returned; :func:`summarize` says ``"already settled"``), and the band is never drawn below
+    it. The settling time is the smallest ``t_s`` with ``E(t) <= band * E_max`` for all ``t`` in
     ``[t_s, t_final]``: the last grid crossing of the band, refined to 1e-10 s on the solver's dense output.
     Returns ``None`` if the run is still outside the band at its end or stopped at the singularity, and 0 if
     the error is identically zero.
@@ -305,9 +352,10 @@ def settling_time(res: SimResult, band: float = SETTLING_BAND) -> float | None:
         return None
     err = _position_error(res.states, res.refs)
     peak = float(np.max(err))
-    if peak == 0.0:
+    noise = noise_floor(res)
+    if peak <= noise:
         return 0.0
-    level = band * peak
+    level = max(band * peak, noise)
     outside = np.nonzero(err > level)[0]
     if len(outside) == 0:
         return float(res.t[0])
@@ -328,6 +376,23 @@ def settling_time(res: SimResult, band: float = SETTLING_BAND) -> float | None:
     return float(brentq(excess, t_lo, t_hi, xtol=1e-10, rtol=4 * np.finfo(float).eps))
 
 
+def noise_floor(res: SimResult) -> float:
+    """Position error [m] below which a difference is integrator noise: ``SETTLING_NOISE`` x the length scale.
+
+    The length scale is the largest reference or start position of the run, at least 1 m.
+    """
+    scale = max(1.0, float(np.max(np.abs(res.refs[:, :2]))), abs(float(res.states[0, 0])), abs(float(res.states[0, 2])))
+    return SETTLING_NOISE * scale
+
+
+def _settling_word(res: SimResult, st: float | None) -> str:
+    if st is None:
+        return "not settled"
+    if st == 0.0 and float(np.max(_position_error(res.states, res.refs))) <= noise_floor(res):
+        return "already settled"
+    return "settled"
+
+
 def _num(v: float | None) -> float | None:
     return None if v is None or not math.isfinite(v) else float(v)
 
@@ -338,7 +403,9 @@ def summarize(res: SimResult) -> dict[str, Any]:
     Keys: ``u_min``, ``u_max`` [N] (over the output grid and the event), ``theta_max_abs`` [rad],
     ``theta_dot_max_abs`` [rad/s], ``tau_max_abs`` [N m], ``final_state`` (8 numbers), ``final_time``,
     ``final_position_error`` [m], ``singularity_reached``, ``singularity`` (time, state, ``|u|``, or null),
-    ``settling_time`` [s] (:func:`settling_time`, 2 % band), ``status``, ``feedforward``.
+    ``settling_time`` [s] (:func:`settling_time`, 2 % band), ``settling`` (``"settled"``, ``"not settled"``
+    or ``"already settled"`` when the error never leaves the noise floor), ``settling_noise_floor`` [m],
+    ``max_position_error`` [m], ``status``, ``feedforward``.
     """
     s = res.states
     sing = None
@@ -352,6 +419,7 @@ def summarize(res: SimResult) -> dict[str, Any]:
         }
     with np.errstate(invalid="ignore"):
         tau_max = float(np.nanmax(np.abs(res.inputs[:, 1])))
+    st = settling_time(res)
     return {
         "u_min": float(np.min(s[:, 6])),
         "u_max": float(np.max(s[:, 6])),
@@ -363,8 +431,11 @@ def summarize(res: SimResult) -> dict[str, Any]:
         "final_position_error": float(_position_error(s[-1], res.refs[-1])),
         "singularity_reached": bool(res.singular),
         "singularity": sing,
-        "settling_time": _num(settling_time(res)),
+        "settling_time": _num(st),
+        "settling": _settling_word(res, st),
         "settling_band": SETTLING_BAND,
+        "settling_noise_floor": noise_floor(res),
+        "max_position_error": float(np.max(_position_error(s, res.refs))),
         "status": res.status,
         "feedforward": res.feedforward,
     }
