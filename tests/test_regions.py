@@ -350,9 +350,9 @@ def test_physical_table(report: analysis.RegionReport) -> None:
         assert r["exact_limit"] is not None and r["certified"] is not None
         assert 0 < r["certified_fraction"] <= 1.0  # type: ignore[operator]
     # Starting at rest on the set-point, any u(0) > 0 is safe (e_3 = -g is exactly u = 0) ...
-    assert rows["initial thrust u(0), below m g"]["exact_limit"] == pytest.approx(0.0, abs=1e-9)
+    assert rows["thrust u(0) below m g: lowest safe thrust"]["exact_limit"] == pytest.approx(0.0, abs=1e-9)
     # ... and the climb-rate limit is where braking needs z'' < -g: check it against an independent expm run.
-    up = rows["climb rate z'(0), upwards"]["exact_limit"]
+    up = rows["climb rate z'(0) upwards: largest safe value"]["exact_limit"]
     assert isinstance(up, float)
     a = linear.closed_loop(P0)
     ts = np.linspace(0.0, 20.0, 20001)

@@ -15,7 +15,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from pvtol_sym.core.errors import EXIT_INPUT, EXIT_SOLVER, InputError, SolverError
+from pvtol_sym.core.errors import EXIT_INPUT, EXIT_NOT_VERIFIED, EXIT_SOLVER, InputError, SolverError
 from pvtol_sym.core.params import Params, parse_gains
 from pvtol_sym.sim import simulate
 
@@ -208,6 +208,10 @@ def _cmd_region(args: argparse.Namespace) -> int:
     from pvtol_sym.verify.paper_regions import attach_verdicts
 
     p = params_from_args(args)
+    if args.out is not None:  # refuse a folder holding the user's files before any work
+        from pvtol_sym.outputs.stages import check_region_folder
+
+        check_region_folder(Path(args.out))
     direction = None
     if args.direction is not None:
         direction = parse_gains(args.direction, "direction")
@@ -232,23 +236,61 @@ def _cmd_region(args: argparse.Namespace) -> int:
         print(json.dumps(rep.as_json(), indent=2, sort_keys=True, allow_nan=False))
     else:
         print("\n".join(rep.summary_lines()))
+    if args.out is not None:
+        from pvtol_sym.outputs.stages import write_region_certificates
+
+        files = write_region_certificates(rep, Path(args.out))
+        # With --json the report is stdout; the file list must not corrupt it.
+        print(f"wrote {len(files)} files to {args.out}/ (check them: pvtol-sym check-certificate "
+              f"{args.out}/*.json)", file=sys.stderr if args.json else sys.stdout)
     return 0
 
 
 def _cmd_check_certificate(args: argparse.Namespace) -> int:
-    from pvtol_sym.regions.certificates import verify_file
+    from pvtol_sym.regions.certificates import NotACertificateError, verify_file
 
-    res = verify_file(Path(args.file))
-    for name, ok, detail in res.checks:
-        print(f"{'pass' if ok else 'FAIL'}  {name}" + (f"  ({detail})" if detail else ""))
-    if res.verified:
-        print(f"{args.file}: verified ({res.kind} certificate, every check exact)")
-        return 0
-    print(f"{args.file}: NOT verified: failed {'; '.join(res.failed)}")
-    return 1
+    worst = 0
+    many = len(args.file) > 1
+    checked = 0
+    for name in args.file:
+        try:
+            res = verify_file(Path(name))
+        except NotACertificateError as exc:
+            if many:  # a folder's summary.json next to its certificates (certificates/*.json)
+                print(f"{name}: skipped (the region summary, not a certificate)")
+                continue
+            raise InputError(str(exc)) from None
+        except InputError as exc:
+            if not many:
+                raise
+            print(f"pvtol-sym: error: {exc}", file=sys.stderr)
+            worst = max(worst, EXIT_INPUT)
+            continue
+        checked += 1
+        for check, ok, detail in res.checks:
+            print(f"{'pass' if ok else 'FAIL'}  {check}" + (f"  ({detail})" if detail else ""))
+        if res.verified:
+            print(f"{name}: verified ({res.kind} certificate, every check exact)")
+        else:
+            print(f"{name}: NOT verified: failed {'; '.join(res.failed)}")
+            worst = max(worst, EXIT_NOT_VERIFIED)
+    if many:
+        print(f"{checked} of {len(args.file)} files checked; exit status {worst} "
+              "(0 all verified, 1 some not verified, 2 some unreadable)")
+    return worst
 
 
 Command = Callable[[argparse.Namespace], int]
+
+
+def _count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return n
 
 
 def _positive_int(text: str) -> int:
@@ -318,14 +360,18 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
                    help="quadratic SDP objective (default: ball and volume)")
     r.add_argument("--direction", default=None, metavar="a,b,c,d", help="error direction for --objective direction")
     r.add_argument("--decay", default="0", help="required decay rate of the quadratic certificates [1/s]")
-    r.add_argument("--samples", type=int, default=20000, help="Monte Carlo samples for the volume ratios")
+    r.add_argument("--samples", type=_count, default=20000,
+                   help="Monte Carlo samples for the volume ratios (0 skips them; at most 5000000)")
+    r.add_argument("--out", default=None, metavar="DIR",
+                   help="also write the verified certificates and summary.json there (for check-certificate)")
     r.add_argument("--lyapunov-q", default=None, metavar="a,b,c,d",
                    help="diagonal of Q in eq (39) for the paper's construction (default 1,1,1,1)")
     _add_params(r)
     commands["region"] = _cmd_region
 
     c = sub.add_parser("check-certificate", help="re-check a certificate file exactly (exit 0/1/2)")
-    c.add_argument("file", help="a certificates/*.json file")
+    c.add_argument("file", nargs="+", help="certificates/*.json files (a summary.json among them is skipped); "
+                   "exit status: the worst of them")
     commands["check-certificate"] = _cmd_check_certificate
 
     return ap, commands

@@ -8,6 +8,7 @@ that shape the generated text and a SHA-256 per file.
 from __future__ import annotations
 
 import importlib.metadata
+import json
 import platform
 import time
 from collections.abc import Callable
@@ -67,12 +68,35 @@ def manifest(root: Path, params: Params) -> dict[str, object]:
 
 
 def _check_replaceable(out: Path) -> None:
-    # The tree is replaced whole: never let "--out ." or a home folder be swapped for generated files.
+    """Refuse to replace ``out`` unless it is absent, empty, or exactly a tree this command wrote.
+
+    The tree is replaced whole, so "exactly" means: a readable ``MANIFEST.json`` whose file list names every
+    file below ``out`` (besides itself). Anything else there (a user's notes, a stray file) is named in the
+    refusal, like ``codegen`` does; nothing of the user's is ever deleted.
+    """
     if out.is_symlink() or (out.exists() and not out.is_dir()):
         raise InputError(f"--out {out}: exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()) and not (out / "MANIFEST.json").is_file():
+    if not out.is_dir() or not any(out.iterdir()):
+        return
+    mf = out / "MANIFEST.json"
+    if not mf.is_file():
         raise InputError(f"--out {out}: folder is not empty and holds no MANIFEST.json (not a pvtol-sym output "
                          f"folder); refusing to replace it")
+    try:
+        listed = json.loads(mf.read_text(encoding="utf-8")).get("files")
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError):
+        listed = None
+    if not isinstance(listed, dict):
+        raise InputError(f"--out {out}: MANIFEST.json is unreadable or has no file list; refusing to replace "
+                         f"the folder (move it away or delete it yourself)")
+    present = sorted(
+        p.relative_to(out).as_posix() for p in out.rglob("*") if (p.is_file() or p.is_symlink()) and p != mf
+    )
+    extra = [f for f in present if f not in listed]
+    if extra:
+        more = f" and {len(extra) - 3} more" if len(extra) > 3 else ""
+        raise InputError(f"--out {out}: holds files that pvtol-sym did not write ({', '.join(extra[:3])}{more}); "
+                         f"refusing to replace the folder: move them elsewhere or choose another --out")
 
 
 def regenerate(out: Path, params: Params, log: Callable[[str], None] = print) -> list[str]:

@@ -13,6 +13,8 @@ from pvtol_sym.regions.sampling import sampled_check
 from pvtol_sym.verify.paper_regions import attach_verdicts
 
 __all__ = [
+    "check_region_folder",
+    "write_region_certificates",
     "write_stage",
 ]
 
@@ -63,3 +65,58 @@ def _round_floats(obj: Any, digits: int = 10) -> Any:
     if isinstance(obj, list | tuple):
         return [_round_floats(v, digits) for v in obj]
     return obj
+
+
+# --- pvtol-sym region --out ----------------------------------------------------------------------------
+
+
+def write_region_certificates(rep: Any, folder: Path) -> list[Path]:
+    """Write the verified certificates of ``rep`` and its ``summary.json`` into ``folder`` (replaced whole).
+
+    The same files as the ``certificates`` stage of ``pvtol-sym all`` (without its sampled boundary runs and
+    figures), for the vehicle of ``rep``; ``pvtol-sym check-certificate folder/*.json`` re-checks them.
+
+    Raises
+    ------
+    InputError
+        If ``folder`` exists and holds anything but earlier certificates and a summary (nothing of the user's
+        is replaced), or is not a folder.
+    """
+    from pvtol_sym.core.io import atomic_dir, write_json
+
+    folder = Path(folder)
+    check_region_folder(folder)
+    written: list[Path] = []
+    with atomic_dir(folder) as tmp:
+        for r in rep.results:
+            if r.verified:
+                certificates.write(tmp / f"{r.name}.json", {**r.cert, "checked": r.check.as_dict()})
+                written.append(folder / f"{r.name}.json")
+        write_json(tmp / "summary.json", _round_floats(rep.as_json()))
+        written.append(folder / "summary.json")
+    return written
+
+
+def check_region_folder(folder: Path) -> None:
+    """Raise :class:`InputError` unless ``folder`` is absent or holds only earlier certificates and a summary.
+
+    Called before the work starts, so a refusal costs nothing.
+    """
+    from pvtol_sym.core.errors import InputError
+
+    folder = Path(folder)
+    if folder.is_symlink() or (folder.exists() and not folder.is_dir()):
+        raise InputError(f"--out {folder}: exists and is not a folder")
+    if not folder.is_dir():
+        return
+    for f in sorted(folder.rglob("*")):
+        if f.name == "summary.json" and f.parent == folder:
+            continue
+        try:
+            ok = f.is_file() and f.parent == folder and f.suffix == ".json" and (
+                certificates.load(f).get("format") == certificates.FORMAT)
+        except InputError:
+            ok = False
+        if not ok:
+            raise InputError(f"--out {folder}: holds {f.relative_to(folder).as_posix()}, which is not a "
+                             "certificate pvtol-sym wrote; refusing to replace the folder (choose another --out)")

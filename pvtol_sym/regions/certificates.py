@@ -46,6 +46,7 @@ __all__ = [
     "VERSION",
     "CertificateFormatError",
     "CheckResult",
+    "NotACertificateError",
     "build_quadratic",
     "build_sos",
     "certified_radius",
@@ -70,6 +71,15 @@ Array = npt.NDArray[np.float64]
 
 class CertificateFormatError(InputError):
     """The file is not a readable, self-consistent certificate (exit status 2)."""
+
+
+class NotACertificateError(CertificateFormatError):
+    """The file is another pvtol-sym output (the region ``summary.json``), not a certificate."""
+
+
+#: Leading bytes of files users may pass by mistake (``certificates/*`` next to figures), for the message.
+_BINARY_SIGNATURES = {b"\x89PNG": "a PNG image", b"%PDF": "a PDF document", b"\x7fELF": "an executable",
+                      b"PK\x03\x04": "a zip archive", b"\x1f\x8b": "a gzip archive"}
 
 
 @dataclass
@@ -263,11 +273,27 @@ def write(path: Path, cert: dict[str, Any]) -> None:
 
 
 def load(path: Path) -> dict[str, Any]:
-    """Read a certificate file; :class:`CertificateFormatError` if it is not JSON or not an object."""
+    """Read a certificate file; :class:`CertificateFormatError` if it is not JSON or not an object.
+
+    Binary files get a message naming what they look like; the region ``summary.json`` raises
+    :class:`NotACertificateError` (a caller checking a whole folder can skip it).
+    """
     try:
-        text = Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CertificateFormatError(f"cannot read certificate {path}: {exc}") from None
+        raw = Path(path).read_bytes()
+    except IsADirectoryError:
+        raise CertificateFormatError(f"{path} is a folder; give the certificate files in it (e.g. {path}/*.json)") from None
+    except OSError as exc:
+        raise CertificateFormatError(f"cannot read certificate {path}: {exc.strerror or exc}") from None
+    kind = next((what for sig, what in _BINARY_SIGNATURES.items() if raw.startswith(sig)), None)
+    if kind is None and b"\x00" in raw[:4096]:
+        kind = "a binary file"
+    try:
+        text = raw.decode("utf-8") if kind is None else None
+    except UnicodeDecodeError:
+        text = None
+        kind = "not UTF-8 text"
+    if text is None:
+        raise CertificateFormatError(f"{path} is {kind}, not a certificate (certificates are JSON text files)")
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -275,6 +301,11 @@ def load(path: Path) -> dict[str, Any]:
         raise CertificateFormatError(f"{path}: not valid JSON ({exc.msg}: {where})") from None
     if not isinstance(data, dict):
         raise CertificateFormatError(f"{path}: a certificate must be a JSON object")
+    if "format" not in data and "results" in data and "exact_limit" in data:
+        raise NotACertificateError(
+            f"{path} is the region summary (summary.json), not a certificate: it lists the certificates, which "
+            "are the other .json files of its folder"
+        )
     return data
 
 
