@@ -281,7 +281,7 @@ def load(path: Path) -> dict[str, Any]:
     try:
         raw = Path(path).read_bytes()
     except IsADirectoryError:
-        raise CertificateFormatError(f"{path} is a folder; give the certificate files in it (e.g. {path}/*.json)") from None
+        raise CertificateFormatError(f"{path} is a folder; give the certificate files in it ({path}/*.json)") from None
     except OSError as exc:
         raise CertificateFormatError(f"cannot read certificate {path}: {exc.strerror or exc}") from None
     kind = next((what for sig, what in _BINARY_SIGNATURES.items() if raw.startswith(sig)), None)

@@ -29,14 +29,14 @@ import sympy as sp
 from scipy.optimize import brentq, minimize_scalar
 
 from pvtol_sym.core import exact
-from pvtol_sym.core.errors import InputError, SolverError
+from pvtol_sym.core.errors import SolverError
 from pvtol_sym.core.params import Params, channel_matrix
 
 __all__ = [
     "FLOAT_ALLOWANCE",
+    "TAIL_FRACTIONS",
     "ExactLimit",
     "Peak",
-    "TAIL_FRACTIONS",
     "TailBound",
     "ThrustConstraint",
     "admissible",
