@@ -205,7 +205,24 @@ def test_section4_observations_can_fail() -> None:
 def test_cli_text_output(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["simulate", "--scenario", "transition", "--t-final", "10"]) == 0
     out = capsys.readouterr().out
-    assert out.startswith("transition:") and "settling time" in out
+    # The transition is tracked to integrator noise (~1e-9 m): no settling time against a band of noise.
+    assert out.startswith("transition:") and "already settled" in out and "settling time" not in out
+    assert main(["simulate", "--t-final", "10"]) == 0
+    out = capsys.readouterr().out
+    assert "settling time (2 % of the peak error 1.8 m) = 9.3917 s" in out
+
+
+def test_settling_against_noise_floor() -> None:
+    from pvtol_sym.sim import trajectories as tr
+    from pvtol_sym.sim.simulate import noise_floor
+
+    sc = tr.scenario("transition", P)
+    res = simulate(P, sc.s0, sc.reference, 10.0)
+    s = summarize(res)
+    assert s["max_position_error"] < noise_floor(res) == pytest.approx(1e-8 * 1.5)
+    assert s["settling"] == "already settled" and s["settling_time"] == 0.0
+    step = summarize(simulate(P, sc.s0, tr.SetPoint(-1.0, 1.5), 25.0))
+    assert step["settling"] == "settled" and step["settling_time"] > 1.0
 
 
 @pytest.mark.parametrize(
