@@ -158,7 +158,7 @@ def test_signal_during_all_leaves_no_temporary_files(tmp_path: Path, sig: int, s
     assert list(tmp_path.glob(".term.tmp-*")), "the run never started its temporary tree"
     time.sleep(1.0)
     proc.send_signal(sig)
-    out, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=120)
     assert proc.returncode == status, err
     assert word in err and "Traceback" not in err
     assert [ln for ln in err.splitlines() if ln.startswith("pvtol-sym:")] == [err.strip().splitlines()[-1]]
@@ -198,7 +198,7 @@ def test_all_refuses_a_folder_with_files_its_manifest_does_not_list(tmp_path: Pa
     with pytest.raises(InputError, match=r"did not write \(notes.txt\)"):
         _check_replaceable(gen)
     (gen / "MANIFEST.json").write_text("not json")
-    with pytest.raises(InputError, match="MANIFEST.json is unreadable"):
+    with pytest.raises(InputError, match=r"MANIFEST\.json is unreadable"):
         _check_replaceable(gen)
     r = run_cli("all", "--out", str(gen))
     assert r.returncode == 2 and (gen / "notes.txt").read_text() == "mine"

@@ -55,7 +55,8 @@ __all__ = [
 Array = npt.NDArray[np.float64]
 
 #: Relative allowance for floating-point error in the matrix exponentials of the peak search (each value is
-#: a product of at most a few hundred 4x4 floating-point matrices of norm < 6, each accurate to ~1e-15).
+#: a product of at most a few dozen 4x4 floating-point matrix exponentials (see ``_orbit``), each accurate to
+#: ~1e-15 relative to its norm).
 FLOAT_ALLOWANCE = 1e-12
 
 
@@ -296,19 +297,36 @@ MAX_GRID = 2_000_000
 _BASE = 128
 
 
-def _orbit(a_t: Array, w0: Array, d: float, n: int) -> Array:
-    """``exp(A^T i d) w0`` for ``i = 0..n`` (rows), each a product of at most four matrix exponentials.
+def _powers(a_t: Array, h: float) -> Array:
+    """``exp(A^T j h)`` for ``j = 0..127``, each the product of at most seven exponentials ``exp(A^T 2^k h)``.
 
-    ``i`` is written in base 128 and ``exp(A^T i d)`` is the product of one exponential per digit, so the
-    floating-point error does not grow with ``n`` (a plain recurrence would multiply ``n`` rounded steps).
+    Seven direct ``expm`` calls instead of 128 (one costs milliseconds for a large ``||A h||``), and the
+    error of each entry stays that of a few products.
     """
-    low = np.stack([sla.expm(a_t * (j * d)) for j in range(_BASE)]) @ w0  # (128, 4)
+    n = a_t.shape[0]
+    bits = [sla.expm(a_t * (2**k * h)) for k in range(7)]
+    out = np.empty((_BASE, n, n))
+    out[0] = np.eye(n)
+    for j in range(1, _BASE):
+        k = j.bit_length() - 1
+        out[j] = bits[k] @ out[j - 2**k]
+    return out
+
+
+def _orbit(a_t: Array, w0: Array, d: float, n: int) -> Array:
+    """``exp(A^T i d) w0`` for ``i = 0..n`` (rows), each a product of a few dozen exponentials at most.
+
+    ``i`` is written in base 128 and ``exp(A^T i d)`` is the product of one :func:`_powers` entry per digit
+    (at most four digits below :data:`MAX_GRID`), so the floating-point error does not grow with ``n`` (a
+    plain recurrence would multiply ``n`` rounded steps).
+    """
+    low = _powers(a_t, d) @ w0  # (128, 4)
     n_hi = n // _BASE + 1
     hi = np.broadcast_to(np.eye(a_t.shape[0]), (n_hi, *a_t.shape)).copy()
     q = np.arange(n_hi)
     span = _BASE
     while span < n_hi * _BASE:
-        mats = np.stack([sla.expm(a_t * (j * span * d)) for j in range(_BASE)])
+        mats = _powers(a_t, span * d)
         hi = np.einsum("kab,kbc->kac", mats[(q * _BASE // span) % _BASE], hi)
         span *= _BASE
     return np.einsum("qab,jb->qja", hi, low).reshape(-1, w0.size)[: n + 1]
