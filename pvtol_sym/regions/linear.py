@@ -487,10 +487,10 @@ def admissible(
     c, b = thrust_constraint(p, u_min)
     a = closed_loop(p)
     tb = tail_bound(a, c)
-    dt = _time_step(a, dt)
     norms = np.linalg.norm(e0, axis=1)
     rmax = float(np.max(norms)) if norms.size else 0.0
     horizon = max(math.log(max(tb.k * rmax / b, 1.0)) / tb.alpha, dt) + dt
+    dt = _time_step(a, dt, horizon)
     n_t = math.ceil(horizon / dt) + 1
     _check_grid(n_t, horizon, dt, "the O_inf membership test")
     rows = _orbit(a.T, np.asarray(c, dtype=float), dt, n_t)
@@ -507,10 +507,16 @@ def admissible(
     return inside, uncertain
 
 
-def _time_step(a: Array, dt: float) -> float:
-    """``dt``, refined for fast closed loops: at most a twentieth of the fastest time constant."""
+def _time_step(a: Array, dt: float, horizon: float | None = None) -> float:
+    """``dt``, adapted to the closed loop: at most a twentieth of the fastest time constant, and, when the
+    horizon (slow poles) would need more than :data:`MAX_GRID` steps, as coarse as that allows without
+    exceeding the same twentieth."""
     fastest = float(np.max(np.abs(np.linalg.eigvals(a))))
-    return min(float(dt), 0.05 / fastest) if fastest > 0 else float(dt)
+    finest = 0.05 / fastest if fastest > 0 else math.inf
+    step = min(float(dt), finest)
+    if horizon is not None and horizon / step > MAX_GRID:
+        step = min(max(step, horizon / MAX_GRID), max(finest, step))
+    return step
 
 
 def _check_grid(n: int, horizon: float, dt: float, what: str) -> None:
@@ -555,7 +561,7 @@ def directional_limit(p: Params, d: npt.ArrayLike, u_min: float = 0.0, dt: float
     tb = tail_bound(a, c)
     nd = float(np.linalg.norm(d))
     horizon = max(math.log(max(tb.k * nd / max(b * 1e-6, 1e-300), 1.0)) / tb.alpha, 1.0)
-    dt = _time_step(a, dt)
+    dt = _time_step(a, dt, horizon)
     n_t = math.ceil(horizon / dt)
     _check_grid(n_t, horizon, dt, "the directional limit")
     ts = np.arange(n_t + 1) * dt
