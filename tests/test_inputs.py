@@ -16,7 +16,7 @@ import pytest
 import scipy.linalg as sla
 
 from pvtol_sym.cli.main import _attach_negative_values, _build_parser, main
-from pvtol_sym.core.errors import InputError, SolverError
+from pvtol_sym.core.errors import InputError
 from pvtol_sym.core.params import Params, channel_matrix
 from pvtol_sym.regions import linear
 
@@ -111,8 +111,12 @@ def test_tail_bound_and_peak_for_fast_and_slow_gains(poles: list[complex]) -> No
 
 def test_extreme_gains_are_refused_with_the_bound_named() -> None:
     a = channel_matrix(_gains([-100.0] * 4))
-    with pytest.raises(SolverError, match=r"grid points \(limit 2e\+06"):
+    with pytest.raises(InputError, match=r"grid points \(limit 2e\+06"):
         linear.peak_output_gain(a, C)
+    # A slowest pole at -1e-4 (outside the supported [-20, -0.01]): refused up front, the limit named.
+    p = Params(k_alt=(1e-6, 0.01, 1.0, 1.0))
+    with pytest.raises(InputError, match=r"time steps \(limit 2e\+06\)"):
+        linear.check_grids(p)
 
 
 def test_issue_rows_give_a_result_or_one_line() -> None:

@@ -151,8 +151,8 @@ def test_any_vehicle_any_gains(
     a = linear.closed_loop(p)
     try:
         lim = linear.exact_limit(p)
-    except SolverError as exc:
-        assert "limit" in str(exc)
+    except (SolverError, InputError) as exc:  # a named bound (grid size, tail bound)
+        assert "limit" in str(exc) or "tail bound" in str(exc)
         return
     brute = _brute_peak(a, c, lim.peak.horizon)
     assert abs(brute - lim.peak.gain) <= TOL_LIMIT * lim.peak.gain

@@ -230,6 +230,7 @@ def analyse(
             f"(standard error of a ratio ~ 1/sqrt(samples))"
         )
     rep = RegionReport(p, u_min, _limit(p, u_min))
+    linear.check_grids(p, u_min)  # refuse gains the physical table cannot handle before the solves
     rep.results.append(_quadratic(p, "paper", lyapunov_p(p, lyapunov_q), u_min, 0.0, "lyapunov"))
     objs = ["ball", "volume"] if objective is None else ["ball", objective]
     if objective is None and direction is not None:

@@ -29,7 +29,7 @@ import sympy as sp
 from scipy.optimize import brentq, minimize_scalar
 
 from pvtol_sym.core import exact
-from pvtol_sym.core.errors import SolverError
+from pvtol_sym.core.errors import InputError, SolverError
 from pvtol_sym.core.params import Params, channel_matrix
 
 __all__ = [
@@ -40,6 +40,7 @@ __all__ = [
     "TailBound",
     "ThrustConstraint",
     "admissible",
+    "check_grids",
     "closed_loop",
     "closed_loop_exact",
     "derive_thrust_constraint",
@@ -355,7 +356,7 @@ def peak_output_gain(a: Array, c: Array, t_max: float | None = None, n_grid: int
     n = max(n_grid, math.ceil(horizon / math.sqrt(0.08 / kappa)))
     if n > MAX_GRID:
         poles = np.linalg.eigvals(a)
-        raise SolverError(
+        raise InputError(
             f"the peak search needs {n:.3g} grid points (limit {MAX_GRID:.0e}, about {48 * n / 1e9:.2g} GB): "
             f"horizon {horizon:.4g} s from the slowest pole ({float(np.max(poles.real)):.3g}) and spacing "
             f"{math.sqrt(0.08 / kappa):.2g} s from ||A|| = {np.linalg.norm(a, 2):.3g} (fastest pole "
@@ -521,8 +522,8 @@ def _time_step(a: Array, dt: float, horizon: float | None = None) -> float:
 
 def _check_grid(n: int, horizon: float, dt: float, what: str) -> None:
     if n > MAX_GRID:
-        raise SolverError(
-            f"{what} needs {n:.3g} time steps (limit {MAX_GRID:.0e}): horizon {horizon:.4g} s at spacing "
+        raise InputError(
+            f"{what}: {n:.3g} time steps needed (limit {MAX_GRID:.0e}): horizon {horizon:.4g} s at spacing "
             f"{dt:.2g} s; the closed-loop poles are too far apart (or too slow): choose gains whose poles lie "
             "closer together"
         )
@@ -547,6 +548,17 @@ def first_violation_time(p: Params, e0: npt.ArrayLike, u_min: float = 0.0, t_max
         return float(c @ sla.expm(a * t) @ e0 - b)
 
     return float(brentq(g, ts[i - 1], ts[i], xtol=1e-13))
+
+
+def check_grids(p: Params, u_min: float = 0.0) -> None:
+    """Raise :class:`InputError` now if the directional limits of these gains would need more than
+    :data:`MAX_GRID` time points (slowest pole too slow for the fastest), instead of after minutes of work."""
+    c, b = thrust_constraint(p, u_min)
+    a = closed_loop(p)
+    tb = tail_bound(a, c)
+    horizon = max(math.log(max(tb.k / max(b * 1e-6, 1e-300), 1.0)) / tb.alpha, 1.0)
+    dt = _time_step(a, 1e-3, horizon)
+    _check_grid(math.ceil(horizon / dt), horizon, dt, "the directional limits of the safe ranges")
 
 
 def directional_limit(p: Params, d: npt.ArrayLike, u_min: float = 0.0, dt: float = 1e-3) -> float:
