@@ -115,7 +115,7 @@ def test_extreme_gains_are_refused_with_the_bound_named() -> None:
         linear.peak_output_gain(a, C)
     # A slowest pole at -1e-4 (outside the supported [-20, -0.01]): refused up front, the limit named.
     p = Params(k_alt=(1e-6, 0.01, 1.0, 1.0))
-    with pytest.raises(InputError, match=r"time steps \(limit 2e\+06\)"):
+    with pytest.raises(InputError, match=r"time steps needed \(limit 2e\+06\)"):
         linear.check_grids(p)
 
 
