@@ -529,14 +529,25 @@ def _check_grid(n: int, horizon: float, dt: float, what: str) -> None:
         )
 
 
-def first_violation_time(p: Params, e0: npt.ArrayLike, u_min: float = 0.0, t_max: float = 60.0) -> float | None:
-    """First time ``c^T exp(A t) e0`` reaches ``b`` (None if it never does within ``t_max``)."""
+def first_violation_time(
+    p: Params, e0: npt.ArrayLike, u_min: float = 0.0, t_max: float | None = None
+) -> float | None:
+    """First time ``c^T exp(A t) e0`` reaches ``b`` (None if it never does).
+
+    Without ``t_max`` the search runs to the tail-bound horizon past which the output cannot reach ``b`` any
+    more, so None means "never"; the grid spacing (0.01 s, finer for fast poles) is refined by ``brentq``.
+    """
     c, b = thrust_constraint(p, u_min)
     a = closed_loop(p)
     e0 = np.asarray(e0, dtype=float)
-    dt = 0.01
-    ts = np.arange(0.0, t_max + dt, dt)
-    y = output_rows(a, c, ts) @ e0 - b
+    if t_max is None:
+        tb = tail_bound(a, c)
+        t_max = max(math.log(max(tb.k * float(np.linalg.norm(e0)) / b, 1.0)) / tb.alpha, 1.0)
+    dt = _time_step(a, 0.01, t_max)
+    n_t = math.ceil(t_max / dt)
+    _check_grid(n_t, t_max, dt, "the first-violation search")
+    ts = np.arange(n_t + 1) * dt
+    y = _orbit(a.T, np.asarray(c, dtype=float), dt, n_t) @ e0 - b
     if y[0] >= 0:
         return 0.0
     hit = np.nonzero(y >= 0)[0]
