@@ -8,12 +8,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import signal
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from pvtol_sym.core.errors import EXIT_INPUT, EXIT_SOLVER, InputError, SolverError
+from pvtol_sym.core.errors import EXIT_INPUT, EXIT_NOT_VERIFIED, EXIT_SOLVER, InputError, SolverError
 from pvtol_sym.core.params import Params, parse_gains
 from pvtol_sym.sim import simulate
 
@@ -168,14 +170,23 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         return 0
     print(title)
     print(res.summary())
-    st = summary["settling_time"]
-    print(
-        f"u in [{summary['u_min']:.6g}, {summary['u_max']:.6g}] N, max |theta| = {summary['theta_max_abs']:.6g} rad, "
-        f"settling time (2 % band) = {'not settled' if st is None else f'{st:.4f} s'}"
-    )
+    st, word = summary["settling_time"], summary["settling"]
+    if word == "already settled":
+        settle = (f"already settled (position error at most {summary['max_position_error']:.2g} m throughout, "
+                  f"below the noise floor {summary['settling_noise_floor']:.2g} m)")
+    elif word == "settled":
+        settle = f"settling time (2 % of the peak error {summary['max_position_error']:.3g} m) = {st:.4f} s"
+    else:
+        settle = "settling time: not settled within the run"
+    print(f"thrust u over the run in [{summary['u_min']:.6g}, {summary['u_max']:.6g}] N, "
+          f"max |theta| = {summary['theta_max_abs']:.6g} rad, {settle}")
     print("final state [x, x', z, z', theta, theta', u, u'] = " + ", ".join(f"{v:.6g}" for v in summary["final_state"]))
     if args.plot is not None:
         print(f"wrote {args.plot}")
+    if res.status.startswith("solver failed"):
+        print(f"pvtol-sym: solver error: the integrator stopped at t = {res.t[-1]:.6g} s: {res.status} "
+              "(the vehicle's numbers may overflow double precision)", file=sys.stderr)
+        return EXIT_SOLVER
     return 0
 
 
@@ -217,6 +228,10 @@ def _cmd_region(args: argparse.Namespace) -> int:
     from pvtol_sym.verify.paper_regions import attach_verdicts
 
     p = params_from_args(args)
+    if args.out is not None:  # refuse a folder holding the user's files before any work
+        from pvtol_sym.outputs.stages import check_region_folder
+
+        check_region_folder(Path(args.out))
     direction = None
     if args.direction is not None:
         direction = parse_gains(args.direction, "direction")
@@ -241,23 +256,61 @@ def _cmd_region(args: argparse.Namespace) -> int:
         print(json.dumps(rep.as_json(), indent=2, sort_keys=True, allow_nan=False))
     else:
         print("\n".join(rep.summary_lines()))
+    if args.out is not None:
+        from pvtol_sym.outputs.stages import write_region_certificates
+
+        files = write_region_certificates(rep, Path(args.out))
+        # With --json the report is stdout; the file list must not corrupt it.
+        print(f"wrote {len(files)} files to {args.out}/ (check them: pvtol-sym check-certificate "
+              f"{args.out}/*.json)", file=sys.stderr if args.json else sys.stdout)
     return 0
 
 
 def _cmd_check_certificate(args: argparse.Namespace) -> int:
-    from pvtol_sym.regions.certificates import verify_file
+    from pvtol_sym.regions.certificates import NotACertificateError, verify_file
 
-    res = verify_file(Path(args.file))
-    for name, ok, detail in res.checks:
-        print(f"{'pass' if ok else 'FAIL'}  {name}" + (f"  ({detail})" if detail else ""))
-    if res.verified:
-        print(f"{args.file}: verified ({res.kind} certificate, every check exact)")
-        return 0
-    print(f"{args.file}: NOT verified: failed {'; '.join(res.failed)}")
-    return 1
+    worst = 0
+    many = len(args.file) > 1
+    checked = 0
+    for name in args.file:
+        try:
+            res = verify_file(Path(name))
+        except NotACertificateError as exc:
+            if many:  # a folder's summary.json next to its certificates (certificates/*.json)
+                print(f"{name}: skipped (the region summary, not a certificate)")
+                continue
+            raise InputError(str(exc)) from None
+        except InputError as exc:
+            if not many:
+                raise
+            print(f"pvtol-sym: error: {exc}", file=sys.stderr)
+            worst = max(worst, EXIT_INPUT)
+            continue
+        checked += 1
+        for check, ok, detail in res.checks:
+            print(f"{'pass' if ok else 'FAIL'}  {check}" + (f"  ({detail})" if detail else ""))
+        if res.verified:
+            print(f"{name}: verified ({res.kind} certificate, every check exact)")
+        else:
+            print(f"{name}: NOT verified: failed {'; '.join(res.failed)}")
+            worst = max(worst, EXIT_NOT_VERIFIED)
+    if many:
+        print(f"{checked} of {len(args.file)} files checked; exit status {worst} "
+              "(0 all verified, 1 some not verified, 2 some unreadable)")
+    return worst
 
 
 Command = Callable[[argparse.Namespace], int]
+
+
+def _count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}") from None
+    if n < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {text!r}")
+    return n
 
 
 def _positive_int(text: str) -> int:
@@ -380,20 +433,25 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
                    help="quadratic SDP objective (default: ball and volume)")
     r.add_argument("--direction", default=None, metavar="a,b,c,d", help="error direction for --objective direction")
     r.add_argument("--decay", default="0", help="required decay rate of the quadratic certificates [1/s]")
-    r.add_argument("--samples", type=int, default=20000, help="Monte Carlo samples for the volume ratios")
+    r.add_argument("--samples", type=_count, default=20000,
+                   help="Monte Carlo samples for the volume ratios (0 skips them; at most 5000000)")
+    r.add_argument("--out", default=None, metavar="DIR",
+                   help="also write the verified certificates and summary.json there (for check-certificate)")
     r.add_argument("--lyapunov-q", default=None, metavar="a,b,c,d",
                    help="diagonal of Q in eq (39) for the paper's construction (default 1,1,1,1)")
     _add_params(r)
     commands["region"] = _cmd_region
 
     c = sub.add_parser(
-        "check-certificate", help="re-check a certificate file exactly (exit 0/1/2)",
+        "check-certificate", help="re-check certificate files exactly (exit 0/1/2)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
-        description="Re-check a certificate file from scratch in exact rational arithmetic, trusting nothing\n"
-                    "computed by a solver. Exit 0 verified, 1 a check failed (named), 2 unreadable or inconsistent.\n"
-                    "Defaults: none; the file names its own vehicle, so no vehicle options are taken.",
-        epilog="example:\n  pvtol-sym check-certificate generated/certificates/sos-6.json")
-    c.add_argument("file", help="a certificates/*.json file")
+        description="Re-check certificate files from scratch in exact rational arithmetic, trusting nothing\n"
+                    "computed by a solver. Exit 0 verified, 1 a check failed (named), 2 unreadable or inconsistent;\n"
+                    "with several files, the worst of them. A summary.json among them is skipped.\n"
+                    "Defaults: none; each file names its own vehicle, so no vehicle options are taken.",
+        epilog="example:\n  pvtol-sym check-certificate generated/certificates/*.json")
+    c.add_argument("file", nargs="+", help="certificates/*.json files (a summary.json among them is skipped); "
+                   "exit status: the worst of them")
     commands["check-certificate"] = _cmd_check_certificate
 
     return ap, commands
@@ -411,9 +469,79 @@ def _positive_float(text: str) -> float:
     return v
 
 
+#: Exit statuses of an interrupted run (the shell's 128 + signal number).
+EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
+EXIT_BROKEN_PIPE = 141
+
+
+class _Terminated(BaseException):
+    """Raised by the SIGTERM handler, so that every ``finally``/``except`` cleanup (the atomic writers') runs."""
+
+
+def _on_sigterm(signum: int, frame: object) -> NoReturn:
+    raise _Terminated
+
+
+def _is_number_list(text: str) -> bool:
+    """``-1``, ``-1,1.5``, ``-inf``: a value a user means as numbers, not as an option."""
+    if not text.startswith("-") or text.startswith("--") or len(text) < 2:
+        return False
+    try:
+        [float(t) for t in text.split(",")]
+    except ValueError:
+        return False
+    return True
+
+
+def _attach_negative_values(ap: argparse.ArgumentParser, argv: list[str]) -> list[str]:
+    """Glue a negative number (list) to the option before it: ``--target -1,1.5`` -> ``--target=-1,1.5``.
+
+    argparse reads any token that starts with ``-`` as an option, so ``--target -1,1.5`` (the paper's own
+    set-point) would fail with "expected one argument". Only options that take one value are joined, and only
+    when the next token parses as numbers, so flags and real options are untouched.
+    """
+    takes_value: set[str] = set()
+
+    def collect(p: argparse.ArgumentParser) -> None:
+        for act in p._actions:
+            if isinstance(act, argparse._SubParsersAction):
+                for subp in act.choices.values():
+                    collect(subp)
+            elif act.option_strings and act.nargs is None:
+                takes_value.update(act.option_strings)
+
+    collect(ap)
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        tok = argv[i]
+        if tok == "--":  # everything after is positional
+            out.extend(argv[i:])
+            break
+        if tok in takes_value and i + 1 < len(argv) and _is_number_list(argv[i + 1]):
+            out.append(f"{tok}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(tok)
+        i += 1
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one ``pvtol-sym`` command; returns the exit status.
+
+    0 success, 1 a certificate not verified, 2 bad input (one line saying what to change), 3 a solver failure
+    on valid input, 130 Ctrl-C, 141 a closed output pipe, 143 SIGTERM (temporary files removed in every case).
+    """
     ap, commands = _build_parser()
-    args = ap.parse_args(argv)
+    raw = list(sys.argv[1:] if argv is None else argv)
+    args = ap.parse_args(_attach_negative_values(ap, raw))
+    previous = None
+    try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread (e.g. main() called from a worker thread): leave SIGTERM alone
+        previous = None
     try:
         return commands[args.command](args)
     except InputError as exc:
@@ -422,6 +550,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SolverError as exc:
         print(f"pvtol-sym: solver error: {exc}", file=sys.stderr)
         return EXIT_SOLVER
+    except KeyboardInterrupt:
+        print("pvtol-sym: interrupted (Ctrl-C); no partial output was kept", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except _Terminated:
+        print("pvtol-sym: terminated (SIGTERM); no partial output was kept", file=sys.stderr)
+        return EXIT_TERMINATED
+    except BrokenPipeError:
+        # The reader went away (``| head -1``): say nothing, and keep Python from complaining at exit
+        # when it flushes the dead stdout.
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return EXIT_BROKEN_PIPE
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -29,15 +29,18 @@ import sympy as sp
 from scipy.optimize import brentq, minimize_scalar
 
 from pvtol_sym.core import exact
+from pvtol_sym.core.errors import InputError, SolverError
 from pvtol_sym.core.params import Params, channel_matrix
 
 __all__ = [
     "FLOAT_ALLOWANCE",
+    "TAIL_FRACTIONS",
     "ExactLimit",
     "Peak",
     "TailBound",
     "ThrustConstraint",
     "admissible",
+    "check_grids",
     "closed_loop",
     "closed_loop_exact",
     "derive_thrust_constraint",
@@ -53,7 +56,8 @@ __all__ = [
 Array = npt.NDArray[np.float64]
 
 #: Relative allowance for floating-point error in the matrix exponentials of the peak search (each value is
-#: a product of at most a few hundred 4x4 floating-point matrices of norm < 6, each accurate to ~1e-15).
+#: a product of at most a few dozen 4x4 floating-point matrix exponentials (see ``_orbit``), each accurate to
+#: ~1e-15 relative to its norm).
 FLOAT_ALLOWANCE = 1e-12
 
 
@@ -184,36 +188,82 @@ class TailBound:
     exact_checked: bool
 
 
-def tail_bound(a: Array, c: Array, fraction_of_decay: float = 0.9) -> TailBound:
-    """Build and exactly check the :class:`TailBound` for ``exp(A^T t) c`` (raises ``ValueError`` if A unstable)."""
-    a = np.asarray(a, dtype=float)
-    decay = -float(np.max(np.linalg.eigvals(a).real))
-    if not decay > 0:
-        raise ValueError("the closed loop is not Hurwitz")
-    alpha_q = exact.round_fraction(fraction_of_decay * decay, 6)
-    alpha = float(alpha_q)
-    shifted = a + alpha * np.eye(a.shape[0])
-    # (A + alpha I) P + P (A + alpha I)^T = -I  =>  A P + P A^T + 2 alpha P = -I.
-    p_f = sla.solve_continuous_lyapunov(shifted, -np.eye(a.shape[0]))
-    p_f = 0.5 * (p_f + p_f.T)
+#: Fractions of the slowest decay rate tried in turn for the tail bound's rate ``alpha``: near a repeated
+#: pole (a Jordan block) ``P`` grows like ``(decay - alpha)^-(2n-1)``, so a smaller ``alpha`` is better conditioned.
+TAIL_FRACTIONS = (0.9, 0.7, 0.5, 0.3, 0.1)
+
+
+def _tail_candidate(a: Array, alpha: float) -> tuple[list[list[Fraction]], Fraction] | None:
+    """An exactly checked ``(P, mu)`` for the rate ``alpha``, or None if the floating-point P fails the check.
+
+    ``P`` is solved on the balanced matrix ``T^-1 A T`` (``T`` a diagonal of powers of two from
+    :func:`scipy.linalg.matrix_balance`, so that poles far from 1 in size do not wreck the solve) and mapped
+    back exactly; its entries are the exact binary values of the floats (no decimal rounding to lose).
+    """
     n = a.shape[0]
-    pq = [[exact.round_fraction(p_f[i, j], 12) for j in range(n)] for i in range(n)]
-    for i in range(n):
-        for j in range(i):
-            pq[i][j] = pq[j][i]
+    _, t_bal = sla.matrix_balance(a, permute=False, separate=True)
+    scale = np.asarray(t_bal[0], dtype=float)  # a = diag(scale) @ balanced @ diag(1/scale)
+    bal = a / scale[:, None] * scale[None, :]
+    # (B + alpha I) Pb + Pb (B + alpha I)^T = -I  =>  A P + P A^T + 2 alpha P = -(T I T) < 0 for P = T Pb T.
+    pb = sla.solve_continuous_lyapunov(bal + alpha * np.eye(n), -np.eye(n))
+    pb = pb / np.max(np.abs(pb))  # homogeneous in P: an O(1) scale keeps the exact numbers tame
+    p_f = pb * scale[:, None] * scale[None, :]
+    p_f = 0.5 * (p_f + p_f.T)
+    if not np.all(np.isfinite(p_f)):
+        return None
+    ev = np.linalg.eigvalsh(p_f)
+    if not ev[0] > 0:
+        return None
+    pq = [[exact.frac_from_float(float(p_f[min(i, j), max(i, j)])) for j in range(n)] for i in range(n)]
     aq = [[exact.frac_from_float(float(a[i, j])) for j in range(n)] for i in range(n)]
+    alpha_q = exact.frac_from_float(alpha)
     lyap = exact.mat_add(exact.mat_mul(aq, pq), exact.mat_mul(pq, exact.mat_transpose(aq)))
     lyap = exact.mat_add(lyap, exact.mat_scale(2 * alpha_q, pq))
-    ok = exact.is_positive_definite(exact.mat_scale(Fraction(-1), lyap))
-    mu_q = exact.round_fraction(0.999 * float(np.min(np.linalg.eigvalsh(p_f))), 6)
+    if not exact.is_positive_definite(exact.mat_scale(Fraction(-1), lyap)):
+        return None
+    mu_q = exact.frac_from_float(0.999 * float(ev[0]))
     shifted_p = [[pq[i][j] - (mu_q if i == j else 0) for j in range(n)] for i in range(n)]
-    ok = ok and mu_q > 0 and exact.is_positive_definite(shifted_p)
-    if not ok:  # pragma: no cover - only for ill-conditioned gains
-        raise ValueError("could not certify an exponential tail bound for these gains")
-    cq = [exact.frac_from_float(float(x)) for x in c]
-    cpc = sum((cq[i] * pq[i][j] * cq[j] for i in range(n) for j in range(n)), Fraction(0))
-    k = math.sqrt(float(cpc / mu_q)) * (1 + 1e-12)
-    return TailBound(alpha=alpha, k=k, exact_checked=True)
+    if not (mu_q > 0 and exact.is_positive_definite(shifted_p)):
+        return None
+    return pq, mu_q
+
+
+def tail_bound(a: Array, c: Array, fraction_of_decay: float | None = None) -> TailBound:
+    """Build and exactly check the :class:`TailBound` for ``exp(A^T t) c``.
+
+    ``alpha`` is ``fraction_of_decay`` times the slowest decay rate (default: the first of
+    :data:`TAIL_FRACTIONS` whose ``P`` passes the exact check).
+
+    Raises
+    ------
+    ValueError
+        If ``A`` is not Hurwitz.
+    SolverError
+        If no tried rate gives an exactly checked ``P`` (the closed loop is too ill-conditioned: the message
+        names the condition number of ``A``'s eigenvectors).
+    """
+    a = np.asarray(a, dtype=float)
+    eig = np.linalg.eigvals(a)
+    decay = -float(np.max(eig.real))
+    if not decay > 0:
+        raise ValueError("the closed loop is not Hurwitz")
+    fractions = TAIL_FRACTIONS if fraction_of_decay is None else (float(fraction_of_decay),)
+    n = a.shape[0]
+    for frac in fractions:
+        alpha = frac * decay
+        found = _tail_candidate(a, alpha)
+        if found is None:
+            continue
+        pq, mu_q = found
+        cq = [exact.frac_from_float(float(x)) for x in c]
+        cpc = sum((cq[i] * pq[i][j] * cq[j] for i in range(n) for j in range(n)), Fraction(0))
+        k = math.sqrt(float(cpc / mu_q)) * (1 + 1e-12)
+        return TailBound(alpha=float(exact.frac_from_float(alpha)), k=k, exact_checked=True)
+    raise SolverError(
+        "could not certify an exponential tail bound ||exp(A^T t) c|| <= k exp(-alpha t) for these gains "
+        f"(tried alpha = {', '.join(f'{f:g}' for f in fractions)} x the slowest decay rate {decay:.3g} 1/s; "
+        f"poles {', '.join(f'{complex(z).real:.4g}' for z in eig)}): spread the poles less"
+    )
 
 
 @dataclass(frozen=True)
@@ -242,15 +292,45 @@ class Peak:
         return self.upper - self.gain
 
 
-def _gains_on(a_t: Array, c: Array, t0: float, dt: float, n: int) -> Array:
-    """``||exp(A^T t) c||^2`` at ``t0 + i dt``, ``i = 0..n``."""
-    w = sla.expm(a_t * t0) @ c
-    step = sla.expm(a_t * dt)
-    out = np.empty(n + 1)
-    for i in range(n + 1):
-        out[i] = float(w @ w)
-        w = step @ w
+#: Most grid points of one pass of :func:`peak_output_gain` (memory: about 48 bytes a point; the first pass needs
+#: ``horizon * sqrt(kappa / 0.08)`` points, which grows with the ratio of the fastest to the slowest pole).
+MAX_GRID = 2_000_000
+_BASE = 128
+
+
+def _powers(a_t: Array, h: float) -> Array:
+    """``exp(A^T j h)`` for ``j = 0..127``, each the product of at most seven exponentials ``exp(A^T 2^k h)``.
+
+    Seven direct ``expm`` calls instead of 128 (one costs milliseconds for a large ``||A h||``), and the
+    error of each entry stays that of a few products.
+    """
+    n = a_t.shape[0]
+    bits = [sla.expm(a_t * (2**k * h)) for k in range(7)]
+    out = np.empty((_BASE, n, n))
+    out[0] = np.eye(n)
+    for j in range(1, _BASE):
+        k = j.bit_length() - 1
+        out[j] = bits[k] @ out[j - 2**k]
     return out
+
+
+def _orbit(a_t: Array, w0: Array, d: float, n: int) -> Array:
+    """``exp(A^T i d) w0`` for ``i = 0..n`` (rows), each a product of a few dozen exponentials at most.
+
+    ``i`` is written in base 128 and ``exp(A^T i d)`` is the product of one :func:`_powers` entry per digit
+    (at most four digits below :data:`MAX_GRID`), so the floating-point error does not grow with ``n`` (a
+    plain recurrence would multiply ``n`` rounded steps).
+    """
+    low = _powers(a_t, d) @ w0  # (128, 4)
+    n_hi = n // _BASE + 1
+    hi = np.broadcast_to(np.eye(a_t.shape[0]), (n_hi, *a_t.shape)).copy()
+    q = np.arange(n_hi)
+    span = _BASE
+    while span < n_hi * _BASE:
+        mats = _powers(a_t, span * d)
+        hi = np.einsum("kab,kbc->kac", mats[(q * _BASE // span) % _BASE], hi)
+        span *= _BASE
+    return np.einsum("qab,jb->qja", hi, low).reshape(-1, w0.size)[: n + 1]
 
 
 def peak_output_gain(a: Array, c: Array, t_max: float | None = None, n_grid: int = 4000, rtol: float = 1e-10) -> Peak:
@@ -272,37 +352,49 @@ def peak_output_gain(a: Array, c: Array, t_max: float | None = None, n_grid: int
         horizon = max(horizon, float(t_max))
     a_t = a.T
     kappa = 2.0 * float(np.linalg.norm(a, 2) ** 2 + np.linalg.norm(a @ a, 2)) * (1 + 1e-12)
-    intervals = [(0.0, horizon)]
-    n = n_grid
+    # Spacing from the curvature bound (kappa d^2 / 8 <= 0.01), so fast poles get a fine enough grid.
+    n = max(n_grid, math.ceil(horizon / math.sqrt(0.08 / kappa)))
+    if n > MAX_GRID:
+        poles = np.linalg.eigvals(a)
+        raise InputError(
+            f"the peak search needs {n:.3g} grid points (limit {MAX_GRID:.0e}, about {48 * n / 1e9:.2g} GB): "
+            f"horizon {horizon:.4g} s from the slowest pole ({float(np.max(poles.real)):.3g}) and spacing "
+            f"{math.sqrt(0.08 / kappa):.2g} s from ||A|| = {np.linalg.norm(a, 2):.3g} (fastest pole "
+            f"{float(np.min(poles.real)):.3g}); choose gains whose poles lie closer together or nearer -1"
+        )
+    d = horizon / n
+    starts = c[None, :].astype(float)
+    los = np.zeros(1)
     best_f, best_t = c_norm**2, 0.0
     f_cap = math.inf
     upper_f = math.inf
-    spacing = horizon / n
+    spacing = d
+    first = True
     for _ in range(12):
-        cand: list[tuple[float, float]] = []
-        bounds: list[float] = []
-        for lo, hi in intervals:
-            d = (hi - lo) / n
-            spacing = min(spacing, d)
-            fs = _gains_on(a_t, c, lo, d, n)
-            i = int(np.argmax(fs))
-            if fs[i] > best_f:
-                best_f, best_t = float(fs[i]), lo + i * d
-            if not math.isfinite(f_cap):
-                shrink = 1.0 - kappa * d * d / 8.0
-                if shrink <= 0:
-                    raise ValueError("grid too coarse for the curvature bound; raise n_grid")
-                f_cap = float(np.max(fs)) / shrink
-            pair = np.maximum(fs[:-1], fs[1:]) + kappa * f_cap * d * d / 8.0
-            for j in range(n):
-                bounds.append(float(pair[j]))
-                cand.append((lo + j * d, lo + (j + 1) * d))
-        upper_f = max(bounds)
-        keep = [iv for iv, ub in zip(cand, bounds, strict=True) if ub >= best_f]
-        if (upper_f - best_f) <= rtol * best_f or not keep:
+        if first:
+            ws = _orbit(a_t, c, d, n)[None, :, :]  # (1, n+1, 4)
+        else:  # refine each kept interval from its (accurately known) left end
+            steps = np.stack([sla.expm(a_t * (j * d)) for j in range(n + 1)])
+            ws = np.einsum("jab,kb->kja", steps, starts)  # (K, n+1, 4)
+        first = False
+        fs = np.einsum("kja,kja->kj", ws, ws)
+        spacing = min(spacing, d)
+        k_i, j_i = np.unravel_index(int(np.argmax(fs)), fs.shape)
+        if fs[k_i, j_i] > best_f:
+            best_f, best_t = float(fs[k_i, j_i]), float(los[k_i] + j_i * d)
+        if not math.isfinite(f_cap):
+            shrink = 1.0 - kappa * d * d / 8.0
+            f_cap = float(np.max(fs)) / shrink
+        pair = np.maximum(fs[:, :-1], fs[:, 1:]) + kappa * f_cap * d * d / 8.0  # (K, n)
+        upper_f = float(np.max(pair))
+        keep = pair >= best_f
+        if (upper_f - best_f) <= rtol * best_f or not np.any(keep):
             break
-        intervals = keep
+        kk, jj = np.nonzero(keep)
+        starts = ws[kk, jj]
+        los = los[kk] + jj * d
         n = 20
+        d = d / n
     # Polish the lower end with a bounded scalar search around the best grid point.
     span = max(spacing, 1e-9)
     lo, hi = max(best_t - span, 0.0), best_t + span
@@ -426,11 +518,16 @@ def admissible(
     norms = np.linalg.norm(e0, axis=1)
     rmax = float(np.max(norms)) if norms.size else 0.0
     horizon = max(math.log(max(tb.k * rmax / b, 1.0)) / tb.alpha, dt) + dt
-    ts = np.arange(0.0, horizon + dt, dt)
-    rows = output_rows(a, c, ts)
+    dt = _time_step(a, dt, horizon)
+    n_t = math.ceil(horizon / dt) + 1
+    _check_grid(n_t, horizon, dt, "the O_inf membership test")
+    rows = _orbit(a.T, np.asarray(c, dtype=float), dt, n_t)
     ymax = np.full(e0.shape[0], -np.inf)
-    for k in range(0, ts.size, 256):  # chunks over time: an (N, T) array would not fit for large N
-        ymax = np.maximum(ymax, np.max(e0 @ rows[k : k + 256].T, axis=1))
+    # Chunks over samples and time: an (N, T) array would not fit for large N.
+    for s0 in range(0, e0.shape[0], 4096):
+        blk = e0[s0 : s0 + 4096]
+        for k in range(0, rows.shape[0], 256):
+            ymax[s0 : s0 + 4096] = np.maximum(ymax[s0 : s0 + 4096], np.max(blk @ rows[k : k + 256].T, axis=1))
     # ||c^T A^2 exp(A t)|| <= ||A^2|| k exp(-alpha t) <= ||A^2|| k: a bound on y'' per unit ||e0||.
     slack = np.linalg.norm(a @ a, 2) * tb.k * norms * dt * dt / 8.0
     inside = ymax <= b
@@ -438,14 +535,46 @@ def admissible(
     return inside, uncertain
 
 
-def first_violation_time(p: Params, e0: npt.ArrayLike, u_min: float = 0.0, t_max: float = 60.0) -> float | None:
-    """First time ``c^T exp(A t) e0`` reaches ``b`` (None if it never does within ``t_max``)."""
+def _time_step(a: Array, dt: float, horizon: float | None = None) -> float:
+    """``dt``, adapted to the closed loop: at most a twentieth of the fastest time constant, and, when the
+    horizon (slow poles) would need more than :data:`MAX_GRID` steps, as coarse as that allows without
+    exceeding the same twentieth."""
+    fastest = float(np.max(np.abs(np.linalg.eigvals(a))))
+    finest = 0.05 / fastest if fastest > 0 else math.inf
+    step = min(float(dt), finest)
+    if horizon is not None and horizon / step > MAX_GRID:
+        step = min(max(step, horizon / MAX_GRID), max(finest, step))
+    return step
+
+
+def _check_grid(n: int, horizon: float, dt: float, what: str) -> None:
+    if n > MAX_GRID:
+        raise InputError(
+            f"{what}: {n:.3g} time steps needed (limit {MAX_GRID:.0e}): horizon {horizon:.4g} s at spacing "
+            f"{dt:.2g} s; the closed-loop poles are too far apart (or too slow): choose gains whose poles lie "
+            "closer together"
+        )
+
+
+def first_violation_time(
+    p: Params, e0: npt.ArrayLike, u_min: float = 0.0, t_max: float | None = None
+) -> float | None:
+    """First time ``c^T exp(A t) e0`` reaches ``b`` (None if it never does).
+
+    Without ``t_max`` the search runs to the tail-bound horizon past which the output cannot reach ``b`` any
+    more, so None means "never"; the grid spacing (0.01 s, finer for fast poles) is refined by ``brentq``.
+    """
     c, b = thrust_constraint(p, u_min)
     a = closed_loop(p)
     e0 = np.asarray(e0, dtype=float)
-    dt = 0.01
-    ts = np.arange(0.0, t_max + dt, dt)
-    y = output_rows(a, c, ts) @ e0 - b
+    if t_max is None:
+        tb = tail_bound(a, c)
+        t_max = max(math.log(max(tb.k * float(np.linalg.norm(e0)) / b, 1.0)) / tb.alpha, 1.0)
+    dt = _time_step(a, 0.01, t_max)
+    n_t = math.ceil(t_max / dt)
+    _check_grid(n_t, t_max, dt, "the first-violation search")
+    ts = np.arange(n_t + 1) * dt
+    y = _orbit(a.T, np.asarray(c, dtype=float), dt, n_t) @ e0 - b
     if y[0] >= 0:
         return 0.0
     hit = np.nonzero(y >= 0)[0]
@@ -457,6 +586,17 @@ def first_violation_time(p: Params, e0: npt.ArrayLike, u_min: float = 0.0, t_max
         return float(c @ sla.expm(a * t) @ e0 - b)
 
     return float(brentq(g, ts[i - 1], ts[i], xtol=1e-13))
+
+
+def check_grids(p: Params, u_min: float = 0.0) -> None:
+    """Raise :class:`InputError` now if the directional limits of these gains would need more than
+    :data:`MAX_GRID` time points (slowest pole too slow for the fastest), instead of after minutes of work."""
+    c, b = thrust_constraint(p, u_min)
+    a = closed_loop(p)
+    tb = tail_bound(a, c)
+    horizon = max(math.log(max(tb.k / max(b * 1e-6, 1e-300), 1.0)) / tb.alpha, 1.0)
+    dt = _time_step(a, 1e-3, horizon)
+    _check_grid(math.ceil(horizon / dt), horizon, dt, "the directional limits of the safe ranges")
 
 
 def directional_limit(p: Params, d: npt.ArrayLike, u_min: float = 0.0, dt: float = 1e-3) -> float:
@@ -471,8 +611,11 @@ def directional_limit(p: Params, d: npt.ArrayLike, u_min: float = 0.0, dt: float
     tb = tail_bound(a, c)
     nd = float(np.linalg.norm(d))
     horizon = max(math.log(max(tb.k * nd / max(b * 1e-6, 1e-300), 1.0)) / tb.alpha, 1.0)
-    ts = np.arange(0.0, horizon + dt, dt)
-    y = output_rows(a, c, ts) @ d
+    dt = _time_step(a, dt, horizon)
+    n_t = math.ceil(horizon / dt)
+    _check_grid(n_t, horizon, dt, "the directional limit")
+    ts = np.arange(n_t + 1) * dt
+    y = _orbit(a.T, np.asarray(c, dtype=float), dt, n_t) @ d
     i = int(np.argmax(y))
     res = minimize_scalar(
         lambda t: -float(c @ sla.expm(a * t) @ d),
