@@ -38,8 +38,9 @@ import numpy.typing as npt
 
 from pvtol_sym.core.errors import InputError
 from pvtol_sym.core.params import Params
+from pvtol_sym.sim.plant import Plant, PlantBatch, control_law, limit_violation, noise_normals, plant_rhs
 
-__all__ = ["DEFAULT_DT", "BatchResult", "closed_loop_rhs", "simulate_batch", "stderr_progress"]
+__all__ = ["DEFAULT_DT", "BatchResult", "closed_loop_rhs", "hold_steps", "simulate_batch", "stderr_progress"]
 
 Array = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
@@ -142,6 +143,9 @@ class BatchResult:
     t_below_u_min: Array | None = None
     t_record: Array | None = None
     states_record: Array | None = None
+    #: With a plant model: whether and when (first step-grid time) a limit was exceeded (see sim.plant).
+    limit_hit: BoolArray | None = None
+    t_limit: Array | None = None
 
     @property
     def n(self) -> int:
@@ -224,6 +228,7 @@ def simulate_batch(
     u_eps: float | None = None,
     record_every: int | None = None,
     progress: bool | Progress | None = None,
+    plant: Plant | PlantBatch | None = None,
 ) -> BatchResult:
     """Integrate N closed-loop runs at once with fixed-step RK4.
 
@@ -247,11 +252,18 @@ def simulate_batch(
     progress : bool or callable, optional
         ``True`` prints to stderr, a callable gets ``(step, n_steps)`` about every 10 %; default: print only
         for batches of more than 2e7 run-steps.
+    plant : Plant or PlantBatch, optional
+        Fly a plant apart from the controller's model (:mod:`pvtol_sym.sim.plant`), one for all runs or one
+        per run. A control rate must make its hold period a whole number of steps ``dt``; the controller then
+        acts at the start of those steps and holds. Fills ``limit_hit`` and ``t_limit``. Not with
+        ``record_every``.
 
     Returns
     -------
     BatchResult
     """
+    if plant is not None:
+        return _simulate_batch_plant(p, s0s, reference, t_final, dt, u_min, feedforward, u_eps, plant, progress)
     s_all = _check_states(s0s)
     n = s_all.shape[0]
     for name, v in (("t_final", t_final), ("dt", dt)):
@@ -394,4 +406,217 @@ def simulate_batch(
         t_below_u_min=stats["t_below"] if u_min is not None else None,
         t_record=rec_t,
         states_record=rec,
+    )
+
+
+#: A control period must be this close (relative) to a whole number of RK4 steps.
+_PERIOD_RTOL = 1e-9
+
+
+def hold_steps(rate: npt.ArrayLike, dt: float) -> npt.NDArray[np.int64]:
+    """RK4 steps per hold period ``1/(rate dt)`` (0 for a continuous controller, NaN rate); InputError if a
+    period is not a whole number of steps."""
+    r = np.asarray(rate, dtype=float)
+    cont = np.isnan(r)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        q = np.where(cont, 0.0, 1.0 / (r * dt))
+    n = np.rint(q)
+    bad = ~cont & ((n < 1) | (np.abs(q - n) > _PERIOD_RTOL * np.maximum(n, 1.0)))
+    if np.any(bad):
+        f = float(r[bad][0])
+        raise InputError(
+            f"control rate {f:g} Hz: its period 1/{f:g} s is not a whole number of RK4 steps dt = {dt:g} s "
+            f"(choose a rate that divides 1/dt = {1 / dt:g} Hz, or change dt)"
+        )
+    return n.astype(np.int64)
+
+
+def _simulate_batch_plant(
+    p: Params,
+    s0s: npt.ArrayLike,
+    reference: BatchReference,
+    t_final: float,
+    dt: float,
+    u_min: float | None,
+    feedforward: bool,
+    u_eps: float | None,
+    plant: Plant | PlantBatch,
+    progress: bool | Progress | None,
+) -> BatchResult:
+    """:func:`simulate_batch` with a plant model (same bookkeeping, the plant's right-hand side, ZOH)."""
+    s_all = _check_states(s0s)
+    n = s_all.shape[0]
+    for name, v in (("t_final", t_final), ("dt", dt)):
+        if not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
+            raise InputError(f"{name} must be a positive finite number of seconds, got {v!r}")
+    pb = PlantBatch.broadcast(p, plant, n) if isinstance(plant, Plant) else plant
+    if pb.n != n:
+        raise InputError(f"plant batch has {pb.n} runs for {n} initial states")
+    n_steps = max(1, round(t_final / dt))
+    t_end = n_steps * dt
+    eps = 1e-6 * p.hover_thrust if u_eps is None else float(u_eps)
+    if not math.isfinite(eps) or eps <= 0:
+        raise InputError(f"u_eps must be a positive finite thrust, got {u_eps!r}")
+    if u_min is not None and (not math.isfinite(u_min)):
+        raise InputError(f"u_min must be finite, got {u_min!r}")
+    ref, per_run = _reference_fn(reference, n)
+    hold = hold_steps(pb.control_rate, dt)
+    report: Progress | None
+    if progress is True:
+        report = stderr_progress()
+    elif progress is None or progress is False:
+        report = None
+    else:
+        report = progress
+    report_every = max(1, n_steps // 10)
+    lim = pb.limits
+    noise_sd = pb.noise[:, None]
+    noisy = bool(np.any(pb.noise > 0))
+
+    side_all = np.where(s_all[:, 6] >= 0, 1.0, -1.0)
+    final_state = s_all.copy()
+    final_time = np.full(n, t_end)
+    singular = np.zeros(n, dtype=bool)
+    t_sing = np.full(n, np.nan)
+    stats: dict[str, Any] = {
+        "min_u": s_all[:, 6].copy(),
+        "max_u": s_all[:, 6].copy(),
+        "min_acc": s_all[:, 6] * np.cos(s_all[:, 4]) / pb.mass,
+        "err_u": np.zeros(n),
+        "err_acc": np.zeros(n),
+        "th_max": np.abs(s_all[:, 4]),
+        "below": s_all[:, 6] < u_min if u_min is not None else np.zeros(n, dtype=bool),
+        "hit": np.zeros(n, dtype=bool),
+        "t_hit": np.full(n, np.nan),
+        # per-run constants travel with the active set
+        "m": pb.mass.copy(),
+        "J": pb.inertia.copy(),
+        "fx": pb.wind[:, 0].copy(),
+        "fz": pb.wind[:, 1].copy(),
+        "hold": hold.copy(),
+        "seed": pb.noise_seed.copy(),
+        "w_u": np.zeros(n),
+        "w_tau": np.zeros(n),
+    }
+    stats["t_below"] = np.where(stats["below"], 0.0, np.nan)
+    at_start = side_all * s_all[:, 6] <= eps
+    singular[at_start] = True
+    t_sing[at_start] = 0.0
+    final_time[at_start] = 0.0
+    idx = np.nonzero(~at_start)[0]
+    loc: dict[str, Any] = {key: v[idx] for key, v in stats.items()}
+    s = np.ascontiguousarray(s_all[idx].T)
+    side = side_all[idx]
+    h = dt
+    ff = feedforward
+    all_cols = np.arange(n)
+    any_cont = bool(np.any(hold == 0))
+    any_held = bool(np.any(hold > 0))
+    g = p.g
+
+    def r_at(t: float, cols: npt.NDArray[np.intp]) -> Array:
+        r = ref(t)
+        if not per_run or cols.size == n:
+            return r
+        return r[:, cols]
+
+    with np.errstate(all="ignore"):
+        for k in range(n_steps):
+            if idx.size == 0:
+                break
+            t = k * h
+            cols = idx if idx.size < n else all_cols
+            r1 = r_at(t, cols)
+            hold_l = loc["hold"]
+            cont = hold_l == 0
+            m_l, j_l, wind_l = loc["m"], loc["J"], (loc["fx"], loc["fz"])
+            # Sampled runs: the controller acts at steps k = j * hold (measurement + noise of sample j).
+            if any_held:
+                sample = (~cont) & (k % np.maximum(hold_l, 1) == 0)
+                if np.any(sample):
+                    meas = s[:, sample]
+                    rs = r1 if r1.ndim == 1 else r1[:, sample]
+                    if noisy:
+                        meas = meas.copy()
+                        js = k // hold_l[sample]
+                        seeds = loc["seed"][sample]
+                        for jv in np.unique(js):
+                            sel = js == jv
+                            meas[:6, sel] += noise_sd * noise_normals(seeds[sel], int(jv))
+                    ddu_s, tau_s = control_law(p, meas, rs, ff)
+                    loc["w_u"][sample] = ddu_s
+                    loc["w_tau"][sample] = tau_s
+
+            def rhs(y: Array, tt: float, r: Array | None) -> tuple[Array, Array]:
+                ddu, tau = loc["w_u"], loc["w_tau"]
+                if any_cont:
+                    assert r is not None
+                    cu, ct = control_law(p, y, r, ff)
+                    ddu, tau = np.where(cont, cu, ddu), np.where(cont, ct, tau)
+                return plant_rhs(g, m_l, j_l, lim, wind_l, y, ddu, tau), tau
+
+            rh = r_at(t + 0.5 * h, cols) if any_cont else None
+            r2 = r_at(t + h, cols) if any_cont else None
+            k1, tau1 = rhs(s, t, r1)
+            k2, _ = rhs(s + (0.5 * h) * k1, t + 0.5 * h, rh)
+            k3, _ = rhs(s + (0.5 * h) * k2, t + 0.5 * h, rh)
+            k4, _ = rhs(s + h * k3, t + h, r2)
+            s_new = s + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+            newly_hit = limit_violation(lim, s, tau1) & ~loc["hit"]
+            if np.any(newly_hit):
+                loc["hit"][newly_hit] = True
+                loc["t_hit"][newly_hit] = t
+            np.maximum(loc["err_u"], np.abs(k1[7]), out=loc["err_u"])
+            bad = (side * s_new[6] <= eps) | ~np.all(np.isfinite(s_new), axis=0)
+            if np.any(bad):
+                gone = idx[bad]
+                u_old = side[bad] * s[6, bad]
+                u_end = side[bad] * s_new[6, bad]
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    frac = np.where(np.isfinite(u_end), (u_old - eps) / (u_old - u_end), 1.0)
+                t_sing[gone] = t + h * np.clip(np.nan_to_num(frac, nan=1.0), 0.0, 1.0)
+                singular[gone] = True
+                final_state[gone] = s[:, bad].T
+                final_time[gone] = t
+                for key, v in loc.items():
+                    stats[key][gone] = v[bad]
+                keep = ~bad
+                idx, s, s_new, side = idx[keep], s[:, keep], s_new[:, keep], side[keep]
+                loc = {key: v[keep] for key, v in loc.items()}
+            s = s_new
+            u_new = s[6]
+            np.minimum(loc["min_u"], u_new, out=loc["min_u"])
+            np.maximum(loc["max_u"], u_new, out=loc["max_u"])
+            np.minimum(loc["min_acc"], u_new * np.cos(s[4]) / loc["m"], out=loc["min_acc"])
+            np.maximum(loc["th_max"], np.abs(s[4]), out=loc["th_max"])
+            if u_min is not None:
+                newly = (u_new < u_min) & ~loc["below"]
+                if np.any(newly):
+                    loc["below"][newly] = True
+                    loc["t_below"][newly] = t + h
+            if report is not None and ((k + 1) % report_every == 0 or k + 1 == n_steps):
+                report(k + 1, n_steps)
+    final_state[idx] = s.T
+    for key, v in loc.items():
+        stats[key][idx] = v
+    return BatchResult(
+        t_final=t_end,
+        dt=h,
+        final_state=final_state,
+        final_time=final_time,
+        min_thrust=stats["min_u"],
+        max_thrust=stats["max_u"],
+        min_vertical_accel=stats["min_acc"],
+        min_thrust_sampling_error=stats["err_u"] * h * h / 8.0,
+        # z'' + g is not C^2 across hold instants and saturation kinks: no sampling bound is claimed.
+        min_vertical_accel_sampling_error=np.full(n, np.nan),
+        theta_max_abs=stats["th_max"],
+        singular=singular,
+        t_singular=t_sing,
+        u_eps=eps,
+        u_min=u_min,
+        below_u_min=stats["below"] if u_min is not None else None,
+        t_below_u_min=stats["t_below"] if u_min is not None else None,
+        limit_hit=stats["hit"],
+        t_limit=np.where(stats["hit"], stats["t_hit"], np.nan),
     )

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -26,6 +26,7 @@ from pvtol_sym.core.errors import InputError
 from pvtol_sym.core.params import Params
 from pvtol_sym.dynamics import numeric
 from pvtol_sym.dynamics.laws import LAW_NAMES, Law, named_law
+from pvtol_sym.sim.plant import Plant, control_law, limit_violation, noise_normals, plant_rhs
 
 __all__ = [
     "ATOL",
@@ -40,6 +41,7 @@ __all__ = [
     "settling_time",
     "simulate",
     "summarize",
+    "summarize_plant",
 ]
 
 Array = npt.NDArray[np.float64]
@@ -116,6 +118,9 @@ class SimResult:
     feedforward: bool = True
     dense: Callable[[float], Array] | None = field(default=None, repr=False, compare=False)
     reference: Reference | None = field(default=None, repr=False, compare=False)
+    #: The mismatched plant flown (``None``: the controller's own model) and the first time a limit was hit.
+    plant: Plant | None = field(default=None, repr=False, compare=False)
+    t_limit: float | None = None
 
     @property
     def error(self) -> Array:
@@ -175,6 +180,7 @@ def simulate(
     rtol: float = RTOL,
     atol: float = ATOL,
     control: Callable[[Params, Array, Array], Array] | None = None,
+    plant: Plant | None = None,
 ) -> SimResult:
     """Integrate the closed loop from ``s0`` over ``[0, t_final]``.
 
@@ -196,6 +202,11 @@ def simulate(
     control : callable, optional
         ``control(p, s, r) -> [u'', tau]``; default the corrected law of :func:`pvtol_sym.dynamics.numeric.control`.
         Used to fly the paper's printed (incorrect) law.
+    plant : Plant, optional
+        Fly a plant apart from the controller's model (:mod:`pvtol_sym.sim.plant`: mass, inertia, actuator
+        limits, zero-order-hold sampling, noise, wind). With a control rate the integration runs piecewise
+        between the sample instants; ``dense`` is then ``None``. Default: the controller's own model,
+        continuous, unlimited (the code path above is unchanged).
 
     Returns
     -------
@@ -216,6 +227,10 @@ def simulate(
         raise InputError(f"u_eps must be a positive finite thrust, got {u_eps!r}")
     if abs(s0[6]) <= eps:
         raise InputError(f"initial thrust |u(0)| = {abs(s0[6]):.3g} N is at the singularity (u_eps = {eps:.3g} N)")
+    if plant is not None:
+        if control is not None:
+            raise InputError("a plant model flies the corrected law only; drop control= or plant=")
+        return _simulate_plant(p, plant, s0, ref, t_final, dt, feedforward, eps, rtol, atol)
 
     def law(s: Array, r: Array) -> Array:
         if control is not None:
@@ -283,6 +298,126 @@ def simulate(
         dense=sol.sol,
         reference=ref,
     )
+
+
+def _simulate_plant(
+    p: Params,
+    plant: Plant,
+    s0: Array,
+    ref: Reference,
+    t_final: float,
+    dt: float,
+    feedforward: bool,
+    eps: float,
+    rtol: float,
+    atol: float,
+) -> SimResult:
+    """:func:`simulate` with a :class:`pvtol_sym.sim.plant.Plant`: one solve_ivp per hold interval."""
+    m_p, j_p = plant.masses(p)
+    lim, wind = plant.limits, plant.wind
+    noise_sd = np.array(plant.noise)[:, None]
+    seed = np.array([plant.noise_seed], dtype=np.uint64)
+    side = 1.0 if s0[6] > 0 else -1.0
+
+    def near_zero(t: float, s: Array) -> float:
+        return side * s[6] - eps
+
+    near_zero.terminal = True  # type: ignore[attr-defined]
+    near_zero.direction = -1  # type: ignore[attr-defined]
+    n = round(t_final / dt)
+    grid = np.linspace(0.0, t_final, n + 1)
+
+    def measure(j: int, s: Array) -> Array:
+        if not noise_sd.any():
+            return s
+        meas = s.copy()
+        meas[:6] += (noise_sd * noise_normals(seed, j))[:, 0]
+        return meas
+
+    ts: list[Array] = []
+    ys: list[Array] = []
+    ws: list[Array] = []
+    status = "completed"
+    t_sing: float | None = None
+    s_sing: Array | None = None
+    dense = None
+    with np.errstate(over="ignore", invalid="ignore"):
+        if plant.control_rate is None:
+            def rhs(t: float, s: Array) -> Array:
+                ddu, tau = control_law(p, s, ref(t), feedforward)
+                return plant_rhs(p.g, m_p, j_p, lim, wind, s, ddu, tau)
+
+            sol = solve_ivp(rhs, (0.0, t_final), s0, method="DOP853", t_eval=grid, events=near_zero,
+                            rtol=rtol, atol=atol, dense_output=True)
+            ts.append(sol.t)
+            ys.append(sol.y.T)
+            dense = sol.sol
+            if sol.status == 1 and len(sol.t_events[0]) > 0:
+                t_sing, s_sing = float(sol.t_events[0][0]), np.asarray(sol.y_events[0][0], dtype=float)
+            elif sol.status != 0:
+                status = f"solver failed: {sol.message}"
+        else:
+            rate = plant.control_rate
+            n_samples = math.ceil(t_final * rate - 1e-9)
+            s = s0.copy()
+            for j in range(n_samples):
+                t0, t1 = j / rate, min((j + 1) / rate, t_final)
+                ddu, tau = control_law(p, measure(j, s), ref(t0), feedforward)
+                w = np.array([ddu, tau], dtype=float)
+                last = j == n_samples - 1
+                sel = (grid >= t0 - 1e-12) & ((grid < t1 - 1e-12) | last)
+                # t1 is always evaluated (it starts the next hold); it is kept only if it is a grid point.
+                t_eval = np.union1d(grid[sel], [t1])
+                on_grid = np.isin(t_eval, grid[sel])
+
+                def rhs_held(t: float, y: Array, w: Array = w) -> Array:
+                    return plant_rhs(p.g, m_p, j_p, lim, wind, y, w[0], w[1])
+
+                sol = solve_ivp(rhs_held, (t0, t1), s, method="DOP853", t_eval=t_eval, events=near_zero,
+                                rtol=rtol, atol=atol, dense_output=False)
+                keep = on_grid[: len(sol.t)]
+                ts.append(sol.t[keep])
+                ys.append(sol.y.T[keep])
+                ws.append(np.tile(w, (int(np.count_nonzero(keep)), 1)))
+                if sol.status == 1 and len(sol.t_events[0]) > 0:
+                    t_sing, s_sing = float(sol.t_events[0][0]), np.asarray(sol.y_events[0][0], dtype=float)
+                    ws.append(w[None, :])
+                    break
+                if sol.status != 0:
+                    status = f"solver failed: {sol.message}"
+                    break
+                s = np.asarray(sol.y[:, -1], dtype=float)
+    t = np.concatenate(ts)
+    states = np.vstack(ys) if ys else np.empty((0, 8))
+    singular = t_sing is not None
+    if singular:
+        assert t_sing is not None and s_sing is not None
+        t = np.append(t, t_sing)
+        states = np.vstack([states, s_sing])
+        status = "singular"
+    refs = _reference_values(ref, t)
+    if plant.control_rate is None:
+        ddu_all, tau_all = control_law(p, states.T, refs.T, feedforward)
+        inputs = np.column_stack([ddu_all, tau_all])
+    else:
+        inputs = np.vstack(ws)
+    res = SimResult(
+        t,
+        states,
+        inputs,
+        refs,
+        numeric.flat_state(Params(m_p, j_p, p.g, p.k_tra, p.k_alt), states),
+        singular,
+        t_sing,
+        s_sing,
+        eps,
+        status=status,
+        feedforward=feedforward,
+        dense=dense,
+        reference=ref,
+    )
+    hits = np.nonzero(limit_violation(lim, states.T, inputs[:, 1]))[0]
+    return replace(res, plant=plant, t_limit=float(t[hits[0]]) if hits.size else None)
 
 
 # --- summaries ------------------------------------------------------------------------------------------
@@ -368,6 +503,17 @@ def summarize(res: SimResult) -> dict[str, Any]:
         "status": res.status,
         "feedforward": res.feedforward,
     }
+
+
+def summarize_plant(res: SimResult) -> dict[str, Any]:
+    """:func:`summarize` plus, for a run with a plant model, ``plant`` (its parameters), ``limit_hit`` and
+    ``t_limit`` (first output-grid time a limit was exceeded, or null)."""
+    out = summarize(res)
+    if res.plant is not None:
+        out["plant"] = res.plant.as_json()
+        out["limit_hit"] = res.t_limit is not None
+        out["t_limit"] = res.t_limit
+    return out
 
 
 # --- counterexamples ------------------------------------------------------------------------------------
