@@ -15,6 +15,7 @@ from typing import NoReturn
 
 from pvtol_sym.core.errors import EXIT_INPUT, EXIT_SOLVER, InputError, SolverError
 from pvtol_sym.core.params import Params, parse_gains
+from pvtol_sym.cli import montecarlo
 from pvtol_sym.sim import simulate
 
 __all__ = ["main"]
@@ -115,6 +116,8 @@ def _floats(text: str, n: int, name: str) -> list[float]:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from pvtol_sym.sim import trajectories as tr
 
+    if montecarlo.plant_requested(args):  # issue 12: plant model, limits, sampled control, study-run replays
+        return montecarlo.simulate_plant(args, params_from_args(args))
     p = params_from_args(args)
     cx = None
     if args.from_claim is not None or args.counterexample is not None:
@@ -296,6 +299,10 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
                     help="replay a counterexample JSON {initial_state, reference, t_fail}")
     sm.add_argument("--plot", default=None, metavar="PNG", help="also write a plot (overview, or thrust for replays)")
     sm.add_argument("--json", action="store_true", help="print the run summary as JSON")
+    # issue 12: a plant apart from the controller (mass, inertia, limits, ZOH rate, noise, wind); study replays
+    montecarlo.add_plant_options(sm)
+    sm.add_argument("--from-run", nargs=2, default=None, metavar=("FILE", "ROW"),
+                    help="replay one montecarlo run: a chunk file and its row, or the study folder and the run number")
     _add_params(sm)
     commands["simulate"] = _cmd_simulate
 
@@ -316,6 +323,7 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     c = sub.add_parser("check-certificate", help="re-check a certificate file exactly (exit 0/1/2)")
     c.add_argument("file", help="a certificates/*.json file")
     commands["check-certificate"] = _cmd_check_certificate
+    montecarlo.register(sub, commands, (_add_params, params_from_args))
 
     return ap, commands
 

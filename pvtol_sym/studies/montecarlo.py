@@ -48,6 +48,7 @@ __all__ = [
     "StudySpec",
     "chunk_seed",
     "draw_chunk",
+    "draw_parameters",
     "run_chunk",
     "run_chunk_table",
 ]
@@ -285,6 +286,17 @@ def _sample_region(cert: dict[str, Any], rng: np.random.Generator, n: int) -> Ar
     return np.asarray(d * (ext * rad * (1 - 1e-12))[:, None])
 
 
+def draw_parameters(
+    rng: np.random.Generator, n: int, mass_error: float, inertia_error: float, rates: tuple[float, ...]
+) -> tuple[Array, Array, Array, npt.NDArray[np.uint64]]:
+    """The first four draws of a chunk: mass ratio, inertia ratio, control rate (NaN: continuous), noise seed."""
+    mr = 1.0 + rng.uniform(-mass_error, mass_error, n)
+    ir = 1.0 + rng.uniform(-inertia_error, inertia_error, n)
+    rate = np.asarray(rates)[rng.integers(0, len(rates), n)] if rates else np.full(n, np.nan)
+    seeds = rng.integers(0, 2**64 - 1, n, dtype=np.uint64, endpoint=True)
+    return mr, ir, rate, seeds
+
+
 def draw_chunk(spec: StudySpec, c: int) -> ChunkDraw:
     """The draws of chunk ``c`` (see the module docstring for the order and the distributions)."""
     if not 0 <= c < spec.n_chunks:
@@ -292,13 +304,7 @@ def draw_chunk(spec: StudySpec, c: int) -> ChunkDraw:
     runs = np.arange(spec.chunk_runs(c).start, spec.chunk_runs(c).stop, dtype=np.int64)
     n = runs.size
     rng = np.random.default_rng(chunk_seed(spec, c))
-    mr = 1.0 + rng.uniform(-spec.mass_error, spec.mass_error, n)
-    ir = 1.0 + rng.uniform(-spec.inertia_error, spec.inertia_error, n)
-    if spec.control_rates:
-        rate = np.asarray(spec.control_rates)[rng.integers(0, len(spec.control_rates), n)]
-    else:
-        rate = np.full(n, np.nan)
-    seeds = rng.integers(0, 2**64 - 1, n, dtype=np.uint64, endpoint=True)
+    mr, ir, rate, seeds = draw_parameters(rng, n, spec.mass_error, spec.inertia_error, spec.control_rates)
     p = spec.params
     init = spec.initial
     if init.kind == "box":
