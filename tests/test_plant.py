@@ -145,3 +145,18 @@ def test_cli_simulate_with_a_plant() -> None:
     assert "plant" not in plain  # the unmismatched summary keeps its keys
     bad = run_cli("simulate", "--plant-mass", "-1")
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "plant mass" in bad.stderr
+
+
+def test_fused_continuous_stage_equals_the_model(rng: np.random.Generator) -> None:
+    from pvtol_sym.sim.batch import _fused_continuous
+    from pvtol_sym.sim.plant import plant_rhs
+
+    s = np.ascontiguousarray((np.tile(S0, (40, 1)) + rng.normal(scale=0.3, size=(40, 8))).T)
+    r = np.ascontiguousarray(rng.normal(size=(40, 10)).T)
+    mass, inertia = rng.uniform(1.0, 2.5, 40), rng.uniform(0.5, 1.0, 40)
+    wind = (rng.normal(size=40), rng.normal(size=40))
+    got, tau = _fused_continuous(P, mass, inertia, wind, s, r, True)
+    ddu, tau_ref = control_law(P, s, r, True)
+    want = plant_rhs(P.g, mass, inertia, ActuatorLimits(), wind, s, ddu, tau_ref)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(tau, tau_ref, rtol=1e-12, atol=1e-12)

@@ -13,9 +13,9 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from pvtol_sym.cli import montecarlo
 from pvtol_sym.core.errors import EXIT_INPUT, EXIT_SOLVER, InputError, SolverError
 from pvtol_sym.core.params import Params, parse_gains
-from pvtol_sym.cli import montecarlo
 from pvtol_sym.sim import simulate
 
 __all__ = ["main"]

@@ -68,7 +68,8 @@ def add_plant_options(ap: argparse.ArgumentParser, *, study: bool = False) -> No
     if not study:
         g.add_argument("--plant-mass", default=None, metavar="KG", help="plant mass m_p [kg]")
         g.add_argument("--plant-inertia", default=None, metavar="KGM2", help="plant inertia J_p [kg m^2]")
-        g.add_argument("--mass-error", default=None, metavar="R", help="plant mass m (1 + R) (instead of --plant-mass)")
+        g.add_argument("--mass-error", default=None, metavar="R",
+                       help="plant mass m (1 + R) (instead of --plant-mass)")
         g.add_argument("--inertia-error", default=None, metavar="R", help="plant inertia J (1 + R)")
         g.add_argument("--control-rate", default=None, metavar="HZ", help="sampled controller with a zero-order hold")
         g.add_argument("--noise-seed", default=None, metavar="S", help="seed of the measurement noise (default 0)")
@@ -79,7 +80,8 @@ def add_plant_options(ap: argparse.ArgumentParser, *, study: bool = False) -> No
                        help="plant inertia drawn uniformly in J [1 - R, 1 + R] (default 0)")
         g.add_argument("--control-rate", default=None, metavar="HZ[,HZ...]",
                        help="sampled controller; with a list, each run draws one rate uniformly (default continuous)")
-    g.add_argument("--thrust-min", default=None, metavar="N", help="thrust saturation floor [N] (default 0 with --thrust-max)")
+    g.add_argument("--thrust-min", default=None, metavar="N",
+                   help="thrust saturation floor [N] (default 0 with --thrust-max)")
     g.add_argument("--thrust-max", default=None, metavar="N", help="thrust saturation [N]")
     g.add_argument("--torque-max", default=None, metavar="NM", help="torque saturation |tau| [N m]")
     g.add_argument("--tilt-max", default=None, metavar="DEG", help="report |theta| above this as a limit hit")
@@ -169,7 +171,7 @@ def simulate_plant(args: argparse.Namespace, p: Params) -> int:
             raise InputError("--target only applies to --scenario paper (a set-point)")
         x_d, z_d = _numbers(args.target, "--target", (2,)) or [0.0, 0.0]
         ref = tr.SetPoint(x_d, z_d)
-    s0 = sc.s0 if args.initial_state is None else _numbers(args.initial_state, "--initial-state", (8,))
+    s0: Any = sc.s0 if args.initial_state is None else _numbers(args.initial_state, "--initial-state", (8,))
     t_final = sc.t_final if args.t_final is None else args.t_final
     res = sim.simulate(p, s0, ref, t_final, dt=args.dt, feedforward=not args.no_feedforward, u_eps=args.u_eps,
                        plant=plant)
@@ -178,7 +180,8 @@ def simulate_plant(args: argparse.Namespace, p: Params) -> int:
 
 def _plant_line(plant: Any, p: Params) -> str:
     m, j = plant.masses(p)
-    parts = [f"m_p = {m:.6g} kg ({100 * (m / p.m - 1):+.3g} %)", f"J_p = {j:.6g} kg m^2 ({100 * (j / p.J - 1):+.3g} %)"]
+    parts = [f"m_p = {m:.6g} kg ({100 * (m / p.m - 1):+.3g} %)",
+             f"J_p = {j:.6g} kg m^2 ({100 * (j / p.J - 1):+.3g} %)"]
     parts.append("continuous control" if plant.control_rate is None else f"ZOH at {plant.control_rate:g} Hz")
     lim = plant.limits
     if lim.any:
@@ -231,7 +234,8 @@ def _replay_run(args: argparse.Namespace) -> int:
         raise InputError(f"--from-run ROW must be a whole number, got {row!r}") from None
     run = load_run(Path(path), row_i)
     res = sim.simulate(run.params, run.s0, run.reference, run.t_final, dt=run.dt, plant=run.plant)
-    title = f"study run {run.run} (chunk {run.chunk}, row {run.row}) of {path}; plant {_plant_line(run.plant, run.params)}"
+    title = (f"study run {run.run} (chunk {run.chunk}, row {run.row}) of {path}; "
+             f"plant {_plant_line(run.plant, run.params)}")
     return _report_run(args, run.params, res, title, {"recorded": run.recorded, "replay_agrees": run.agrees(res)})
 
 
@@ -335,7 +339,8 @@ def register(
 ) -> None:
     """Add ``montecarlo`` to ``sub`` (main's sub-parsers) and its handler to ``commands``."""
     add_params, params_from_args = vehicle if vehicle is not None else (None, None)
-    mc = sub.add_parser("montecarlo", help="Monte Carlo robustness study (mass/inertia error, limits, sampling) on dask")
+    mc = sub.add_parser("montecarlo",
+                        help="Monte Carlo robustness study (mass/inertia error, limits, sampling) on dask")
     mc.add_argument("--runs", default="1000", metavar="N", help="number of runs (default %(default)s)")
     mc.add_argument("--seed", default="0", metavar="S", help="study seed (default %(default)s)")
     mc.add_argument("--workers", default=None, metavar="K", help="local cluster size (default: one per core)")

@@ -38,7 +38,15 @@ import numpy.typing as npt
 
 from pvtol_sym.core.errors import InputError
 from pvtol_sym.core.params import Params
-from pvtol_sym.sim.plant import Plant, PlantBatch, control_law, limit_violation, noise_normals, plant_rhs
+from pvtol_sym.sim.plant import (
+    Plant,
+    PlantBatch,
+    control_law,
+    control_law_trig,
+    limit_violation,
+    noise_normals,
+    plant_rhs,
+)
 
 __all__ = ["DEFAULT_DT", "BatchResult", "closed_loop_rhs", "hold_steps", "simulate_batch", "stderr_progress"]
 
@@ -431,6 +439,65 @@ def hold_steps(rate: npt.ArrayLike, dt: float) -> npt.NDArray[np.int64]:
     return n.astype(np.int64)
 
 
+def _fused_continuous(
+    p: Params, mass: Array, inertia: Array, wind: tuple[Array, Array], s: Array, r: Array, ff: bool
+) -> tuple[Array, Array]:
+    """Continuous law on an unlimited plant, fused like :func:`closed_loop_rhs` (same products shared between
+    the law and the plant); equal to ``plant_rhs(..., *control_law(...))`` to rounding (tests/test_plant.py)."""
+    x, dx, z, dz, th, dth, u, du = s
+    kt, ka = p.k_tra, p.k_alt
+    m = p.m
+    sn = np.sin(th)
+    cs = np.cos(th)
+    usn = u * sn
+    ucs = u * cs
+    jx = (-du * sn - dth * ucs) / m
+    jz = (du * cs - dth * usn) / m
+    vx = -(kt[0] * (x - r[0]) + kt[1] * (dx - r[2]) + kt[2] * (-usn / m - r[4]) + kt[3] * (jx - r[6]))
+    vz = -(ka[0] * (z - r[1]) + ka[1] * (dz - r[3]) + ka[2] * (ucs / m - p.g - r[5]) + ka[3] * (jz - r[7]))
+    if ff:
+        vx = vx + r[8]
+        vz = vz + r[9]
+    two_dudth = 2.0 * du * dth
+    dth2 = dth * dth
+    a1 = m * vx - (-two_dudth * cs + usn * dth2)
+    a2 = m * vz - (-two_dudth * sn - ucs * dth2)
+    tau = p.J * (-cs * a1 - sn * a2) / u
+    out = np.empty_like(s)
+    out[0] = dx
+    out[1] = (wind[0] - usn) / mass
+    out[2] = dz
+    out[3] = (ucs + wind[1]) / mass - p.g
+    out[4] = dth
+    out[5] = tau / inertia
+    out[6] = du
+    out[7] = -sn * a1 + cs * a2
+    return out, tau
+
+
+def _plant_stage(
+    p: Params,
+    mod: tuple[Any, ...],
+    y: Array,
+    r: Array | None,
+    held: tuple[Array, Array],
+    cont: BoolArray | None,
+    ff: bool,
+) -> tuple[Array, Array]:
+    """One RK4 stage: held inputs for sampled runs, the law at this stage for continuous ones (``r`` given)."""
+    g, mass, inertia, lim, wind = mod
+    ddu, tau = held
+    if r is None:
+        return plant_rhs(g, mass, inertia, lim, wind, y, ddu, tau), tau
+    if cont is None and not lim.any:
+        return _fused_continuous(p, mass, inertia, wind, y, r, ff)
+    cu, ct, sn, cs = control_law_trig(p, y, r, ff)
+    if cont is None:  # every run continuous: no mixing, and the law's sin/cos serve the plant
+        return plant_rhs(g, mass, inertia, lim, wind, y, cu, ct, (sn, cs)), ct
+    ddu, tau = np.where(cont, cu, ddu), np.where(cont, ct, tau)
+    return plant_rhs(g, mass, inertia, lim, wind, y, ddu, tau, (sn, cs)), tau
+
+
 def _simulate_batch_plant(
     p: Params,
     s0s: npt.ArrayLike,
@@ -512,6 +579,7 @@ def _simulate_batch_plant(
     all_cols = np.arange(n)
     any_cont = bool(np.any(hold == 0))
     any_held = bool(np.any(hold > 0))
+    check_limits = lim.any
     g = p.g
 
     def r_at(t: float, cols: npt.NDArray[np.intp]) -> Array:
@@ -547,25 +615,21 @@ def _simulate_batch_plant(
                     loc["w_u"][sample] = ddu_s
                     loc["w_tau"][sample] = tau_s
 
-            def rhs(y: Array, tt: float, r: Array | None) -> tuple[Array, Array]:
-                ddu, tau = loc["w_u"], loc["w_tau"]
-                if any_cont:
-                    assert r is not None
-                    cu, ct = control_law(p, y, r, ff)
-                    ddu, tau = np.where(cont, cu, ddu), np.where(cont, ct, tau)
-                return plant_rhs(g, m_l, j_l, lim, wind_l, y, ddu, tau), tau
-
             rh = r_at(t + 0.5 * h, cols) if any_cont else None
             r2 = r_at(t + h, cols) if any_cont else None
-            k1, tau1 = rhs(s, t, r1)
-            k2, _ = rhs(s + (0.5 * h) * k1, t + 0.5 * h, rh)
-            k3, _ = rhs(s + (0.5 * h) * k2, t + 0.5 * h, rh)
-            k4, _ = rhs(s + h * k3, t + h, r2)
+            held = (loc["w_u"], loc["w_tau"])
+            mod = (g, m_l, j_l, lim, wind_l)
+            mix = None if not any_held else cont
+            k1, tau1 = _plant_stage(p, mod, s, r1 if any_cont else None, held, mix, ff)
+            k2, _ = _plant_stage(p, mod, s + (0.5 * h) * k1, rh, held, mix, ff)
+            k3, _ = _plant_stage(p, mod, s + (0.5 * h) * k2, rh, held, mix, ff)
+            k4, _ = _plant_stage(p, mod, s + h * k3, r2, held, mix, ff)
             s_new = s + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-            newly_hit = limit_violation(lim, s, tau1) & ~loc["hit"]
-            if np.any(newly_hit):
-                loc["hit"][newly_hit] = True
-                loc["t_hit"][newly_hit] = t
+            if check_limits:
+                newly_hit = limit_violation(lim, s, tau1) & ~loc["hit"]
+                if np.any(newly_hit):
+                    loc["hit"][newly_hit] = True
+                    loc["t_hit"][newly_hit] = t
             np.maximum(loc["err_u"], np.abs(k1[7]), out=loc["err_u"])
             bad = (side * s_new[6] <= eps) | ~np.all(np.isfinite(s_new), axis=0)
             if np.any(bad):

@@ -45,6 +45,7 @@ __all__ = [
     "Plant",
     "PlantBatch",
     "control_law",
+    "control_law_trig",
     "limit_violation",
     "noise_normals",
     "plant_rhs",
@@ -253,6 +254,12 @@ def control_law(p: Params, s: Array, r: Array, feedforward: bool = True) -> tupl
     ``(10,)`` or ``(10, N)``. The same fused formulas as :func:`pvtol_sym.sim.batch.closed_loop_rhs` (tested
     equal to :func:`pvtol_sym.dynamics.numeric.control` to 1e-12).
     """
+    ddu, tau, _, _ = control_law_trig(p, s, r, feedforward)
+    return ddu, tau
+
+
+def control_law_trig(p: Params, s: Array, r: Array, feedforward: bool = True) -> tuple[Array, Array, Array, Array]:
+    """:func:`control_law` plus ``(sin theta, cos theta)`` of ``s``, for :func:`plant_rhs` on the same state."""
     x, dx, z, dz, th, dth, u, du = s
     kt, ka = p.k_tra, p.k_alt
     m = p.m
@@ -276,7 +283,7 @@ def control_law(p: Params, s: Array, r: Array, feedforward: bool = True) -> tupl
     ddu = -sn * a1 + cs * a2
     with np.errstate(divide="ignore", invalid="ignore"):
         tau = p.J * (-cs * a1 - sn * a2) / u
-    return ddu, tau
+    return ddu, tau, sn, cs
 
 
 def _thrust_bounds(lim: ActuatorLimits) -> tuple[float, float] | None:
@@ -294,14 +301,17 @@ def plant_rhs(
     s: Array,
     ddu: Array,
     tau: Array,
+    trig: tuple[Array, Array] | None = None,
 ) -> Array:
-    """``s'`` of the plant under the commanded ``(u'', tau)``, after the actuator limits (component-first)."""
-    x, dx, z, dz, th, dth, u, du = s
+    """``s'`` of the plant under the commanded ``(u'', tau)``, after the actuator limits (component-first).
+
+    ``trig`` is ``(sin theta, cos theta)`` of ``s`` when already computed (:func:`control_law_trig`).
+    """
+    dx, dz, th, dth, u, du = s[1], s[3], s[4], s[5], s[6], s[7]
     tb = _thrust_bounds(limits)
     ua = u if tb is None else np.clip(u, tb[0], tb[1])
     ta = tau if limits.torque_max is None else np.clip(tau, -limits.torque_max, limits.torque_max)
-    sn = np.sin(th)
-    cs = np.cos(th)
+    sn, cs = (np.sin(th), np.cos(th)) if trig is None else trig
     out = np.empty_like(s)
     out[0] = dx
     out[1] = (-ua * sn + wind[0]) / mass
@@ -314,9 +324,9 @@ def plant_rhs(
     return out
 
 
-def limit_violation(limits: ActuatorLimits, s: Array, tau: Array) -> npt.NDArray[np.bool_] | bool:
+def limit_violation(limits: ActuatorLimits, s: Array, tau: Array) -> npt.NDArray[np.bool_]:
     """True where a commanded input lies outside its limit or an attitude bound is exceeded."""
-    x, dx, z, dz, th, dth, u, du = s
+    th, dth, u = s[4], s[5], s[6]
     hit: Any = np.zeros(np.shape(u), dtype=bool)
     tb = _thrust_bounds(limits)
     if tb is not None:
@@ -328,7 +338,7 @@ def limit_violation(limits: ActuatorLimits, s: Array, tau: Array) -> npt.NDArray
             hit = hit | (np.abs(th) > limits.tilt_max)
         if limits.rate_max is not None:
             hit = hit | (np.abs(dth) > limits.rate_max)
-    return hit
+    return np.asarray(hit, dtype=bool)
 
 
 _MASK64 = np.uint64(0xFFFFFFFFFFFFFFFF)

@@ -105,13 +105,14 @@ def load_run(path: Path, row: int) -> RecordedRun:
     rate_r = float(rate[r])
     same_rate = (math.isnan(rate_r) and rec["control_rate"] is None) or rate_r == rec["control_rate"] \
         or (math.isnan(rate_r) and isinstance(rec["control_rate"], float) and math.isnan(rec["control_rate"]))
-    if mr[r] != rec["mass_ratio"] or ir[r] != rec["inertia_ratio"] or int(seeds[r]) != rec["noise_seed"] or not same_rate:
+    drawn = (mr[r], ir[r], int(seeds[r]))
+    if drawn != (rec["mass_ratio"], rec["inertia_ratio"], rec["noise_seed"]) or not same_rate:
         raise InputError(f"{f} row {r}: recorded parameters differ from what the chunk seed draws (edited file?)")
     lim = ActuatorLimits(**man["limits"])
     plant = Plant(mass=p.m * mr[r], inertia=p.J * ir[r], limits=lim,
                   control_rate=None if math.isnan(rate_r) else rate_r,
-                  noise=tuple(man["noise"][k] for k in ("x", "x'", "z", "z'", "theta", "theta'")),  # type: ignore[arg-type]
-                  noise_seed=int(seeds[r]), wind=tuple(man["wind"]))  # type: ignore[arg-type]
+                  noise=tuple(man["noise"][k] for k in ("x", "x'", "z", "z'", "theta", "theta'")),
+                  noise_seed=int(seeds[r]), wind=tuple(man["wind"]))
     s0 = np.array([rec[k] for k in STATE_COLUMNS], dtype=float)
     recorded = {k: rec[k] for k in OUTCOME_COLUMNS}
     for k, v in recorded.items():  # Parquet keeps NaN; JSON output wants null

@@ -208,7 +208,7 @@ def _solve(p: Params, s_lo: Fraction, s_hi: Fraction, r: float, corners: list[li
         return None
     if pv.value is None or prob.status not in ("optimal", "optimal_inaccurate"):
         return None
-    return np.asarray(pv.value), [float(lam.value) for lam in lams]
+    return np.asarray(pv.value), [float(np.asarray(lam.value)) for lam in lams]
 
 
 def _rat(x: float) -> Fraction:
@@ -289,7 +289,7 @@ def robust_certificate(
     sol = _solve(p, s_lo, s_hi, 0.0, corners)
     start = False
     if sol is not None:
-        ch, pq_s, _, start = _check(p, s_lo, s_hi, sol[0], [], 0.0, corners)
+        ch, _, _, start = _check(p, s_lo, s_hi, sol[0], [], 0.0, corners)
         start = start and all(o for _, o in ch)
     return RobustCertificate(mass_lo, mass_hi, g * float(_rat(best)) if best > 0 else 0.0, start, checks, pq)
 
@@ -300,19 +300,16 @@ def reach(p: Params, *, z_d: float = PAPER_SET_POINT[1], bisections: int = 9) ->
     checked exactly."""
 
     def ok(r: float, what: str) -> bool:
-        cert = robust_certificate(p, p.m * (1 - r), p.m * (1 + r), z_d=z_d, bisections=0) if what == "stable" \
-            else _start_only(p, r, z_d)
-        return cert
+        if what == "stable":
+            return robust_certificate(p, p.m * (1 - r), p.m * (1 + r), z_d=z_d, bisections=0).verified
+        return _start_only(p, r, z_d)
 
     out = {}
     for what in ("stable", "paper_start"):
         lo, hi = 0.0, 0.99
         for _ in range(bisections):
             mid = 0.5 * (lo + hi)
-            good = ok(mid, what)
-            if what == "stable":
-                good = good.verified  # type: ignore[union-attr]
-            if good:
+            if ok(mid, what):
                 lo = mid
             else:
                 hi = mid

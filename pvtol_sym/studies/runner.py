@@ -34,7 +34,7 @@ from pvtol_sym.studies.montecarlo import StudySpec, run_chunk
 __all__ = ["CONNECT_TIMEOUT", "StudyRun", "chunk_path", "finished_chunks", "prepare_out", "run_study"]
 
 #: Seconds to wait for an existing scheduler before giving up (exit 2).
-CONNECT_TIMEOUT = 5.0
+CONNECT_TIMEOUT = 3.0
 
 
 @dataclass(frozen=True)
