@@ -70,7 +70,8 @@ def main() -> None:
     ap.add_argument("--skip-scaling", action="store_true")
     args = ap.parse_args()
     p = Params()
-    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}")
+    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} (CPU-seconds are the load-"
+          "independent measure on a shared machine; wall times include waiting for the cores)")
     box = InitialStates.box((0.5, 0.2, 0.5, 0.2, 0.1, 0.1))
     study = dict(params=p, chunk_size=args.chunk_size, seed=1, mass_error=0.1, inertia_error=0.1, initial=box)
 
@@ -90,14 +91,17 @@ def main() -> None:
             runs=n, control_rates=(20.0,), **study,
             limits=__import__("pvtol_sym.core.limits", fromlist=["x"]).ActuatorLimits(thrust_max=30.0, torque_max=1.0)), 0)),
     ]:
-        best = float("inf")
+        best = cpu = float("inf")
         for _ in range(2):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             fn()
             best = min(best, time.perf_counter() - t0)
-        rates[label] = n / best
-        print(f"{label:<34} {n} runs of 25 s: {best:6.2f} s  {n / best:8.1f} runs/s (one core, best of 2)")
-    print(f"study / batch throughput per core: {rates['study chunk, continuous'] / rates['batch simulator (no plant)']:.2f}")
+            cpu = min(cpu, time.process_time() - c0)
+        rates[label] = n / cpu
+        print(f"{label:<34} {n} runs of 25 s: wall {best:6.2f} s, CPU {cpu:6.2f} s -> {n / cpu:7.1f} runs per "
+              f"CPU-second ({n / best:7.1f} runs/s wall; best of 2)")
+    ratio = rates["study chunk, continuous"] / rates["batch simulator (no plant)"]
+    print(f"study (continuous) / batch throughput per CPU-second: {ratio:.2f}")
 
     tmp = Path(tempfile.mkdtemp(prefix="bench-studies-"))
     try:
@@ -133,7 +137,7 @@ def main() -> None:
                 run = run_study(spec, out, workers=k, progress=False)
                 walls[k] = time.perf_counter() - t0
                 print(f"{k} worker(s): {args.runs} runs in {walls[k]:.1f} s wall ({args.runs / walls[k]:.0f} runs/s, "
-                      f"incl. cluster start/stop), {run.computed} chunks")
+                      f"incl. cluster start/stop), {run.computed} chunks; load average {os.getloadavg()[0]:.2f}")
             print(f"speed-up 2 vs 1 workers: {walls[1] / walls[2]:.2f}x")
 
         if args.big:

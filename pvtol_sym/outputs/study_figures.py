@@ -37,11 +37,15 @@ def _save(fig: Figure, path: Path) -> None:
 def _panel(bins: list[Bin], xs: np.ndarray, xlabel: str, title: str, path: Path, log_x: bool = False) -> None:
     fig = Figure(figsize=(6.4, 4.2))
     ax = fig.add_subplot(1, 1, 1)
-    for key, label, colour, marker in _SERIES:
+    span = float(np.ptp(xs)) if xs.size > 1 else 1.0
+    for i, (key, label, colour, marker) in enumerate(_SERIES):
+        # the two series side by side, so that equal values do not hide each other
+        shift = (-1) ** (i + 1) * 0.008
+        xi = xs * (1 + 2 * shift) if log_x else xs + shift * span
         p = np.array([b.failures[key].estimate for b in bins])
         lo = np.array([b.failures[key].bounds[0] for b in bins])
         hi = np.array([b.failures[key].bounds[1] for b in bins])
-        ax.errorbar(xs, p, yerr=[p - lo, hi - p], fmt=marker, color=colour, capsize=3, label=f"{label} (95 % CP)")
+        ax.errorbar(xi, p, yerr=[p - lo, hi - p], fmt=marker, color=colour, capsize=3, label=f"{label} (95 % CP)")
     ax.set_xlabel(xlabel)
     ax.set_ylabel("failure probability")
     ax.set_ylim(-0.02, 1.02)
