@@ -18,6 +18,20 @@ from pathlib import Path
 import numpy as np
 
 
+def _children_cpu() -> float:
+    """User + system CPU seconds of this process's live children (the local dask workers and nannies)."""
+    import psutil
+
+    total = 0.0
+    for c in psutil.Process(os.getpid()).children(recursive=True):
+        try:
+            t = c.cpu_times()
+            total += t.user + t.system
+        except psutil.Error:
+            pass
+    return total
+
+
 def _rss_tree_mb(pid: int) -> float:
     import psutil
 
@@ -133,11 +147,15 @@ def main() -> None:
             walls = {}
             for k in (1, 2):
                 out = tmp / f"w{k}"
-                t0 = time.perf_counter()
-                run = run_study(spec, out, workers=k, progress=False)
-                walls[k] = time.perf_counter() - t0
-                print(f"{k} worker(s): {args.runs} runs in {walls[k]:.1f} s wall ({args.runs / walls[k]:.0f} runs/s, "
-                      f"incl. cluster start/stop), {run.computed} chunks; load average {os.getloadavg()[0]:.2f}")
+                with LocalCluster(n_workers=k, threads_per_worker=1, dashboard_address=None, silence_logs=50) as cl:
+                    cpu0 = _children_cpu()
+                    t0 = time.perf_counter()
+                    run = run_study(spec, out, scheduler=cl.scheduler_address, progress=False)
+                    walls[k] = time.perf_counter() - t0
+                    cpu = _children_cpu() - cpu0
+                print(f"{k} worker(s): {args.runs} runs in {walls[k]:.1f} s wall ({args.runs / walls[k]:.0f} runs/s), "
+                      f"{run.computed} chunks; worker CPU {cpu:.1f} s = {cpu / walls[k]:.2f} cores busy on average; "
+                      f"{args.runs / cpu:.0f} runs per worker CPU-second; load average {os.getloadavg()[0]:.2f}")
             print(f"speed-up 2 vs 1 workers: {walls[1] / walls[2]:.2f}x")
 
         if args.big:

@@ -440,10 +440,12 @@ def hold_steps(rate: npt.ArrayLike, dt: float) -> npt.NDArray[np.int64]:
 
 
 def _fused_continuous(
-    p: Params, mass: Array, inertia: Array, wind: tuple[Array, Array], s: Array, r: Array, ff: bool
-) -> tuple[Array, Array]:
-    """Continuous law on an unlimited plant, fused like :func:`closed_loop_rhs` (same products shared between
-    the law and the plant); equal to ``plant_rhs(..., *control_law(...))`` to rounding (tests/test_plant.py)."""
+    p: Params, coef: tuple[Array, Array, Array, Array], s: Array, r: Array, ff: bool
+) -> tuple[Array, None]:
+    """Continuous law on an unlimited plant, fused like :func:`closed_loop_rhs` (the law's products serve the
+    plant too). ``coef = (1/m_p, J/J_p, f_x/m_p, f_z/m_p - g)`` per run, precomputed once; equal to
+    ``plant_rhs(..., *control_law(...))`` to rounding (tests/test_plant.py)."""
+    inv_m, j_ratio, ax0, az0 = coef
     x, dx, z, dz, th, dth, u, du = s
     kt, ka = p.k_tra, p.k_alt
     m = p.m
@@ -462,17 +464,16 @@ def _fused_continuous(
     dth2 = dth * dth
     a1 = m * vx - (-two_dudth * cs + usn * dth2)
     a2 = m * vz - (-two_dudth * sn - ucs * dth2)
-    tau = p.J * (-cs * a1 - sn * a2) / u
     out = np.empty_like(s)
     out[0] = dx
-    out[1] = (wind[0] - usn) / mass
+    out[1] = ax0 - usn * inv_m
     out[2] = dz
-    out[3] = (ucs + wind[1]) / mass - p.g
+    out[3] = ucs * inv_m + az0
     out[4] = dth
-    out[5] = tau / inertia
+    out[5] = j_ratio * (-cs * a1 - sn * a2) / u  # tau / J_p with tau = J (...) / u
     out[6] = du
     out[7] = -sn * a1 + cs * a2
-    return out, tau
+    return out, None
 
 
 def _plant_stage(
@@ -483,14 +484,15 @@ def _plant_stage(
     held: tuple[Array, Array],
     cont: BoolArray | None,
     ff: bool,
-) -> tuple[Array, Array]:
+    fused: tuple[Array, Array, Array, Array],
+) -> tuple[Array, Array | None]:
     """One RK4 stage: held inputs for sampled runs, the law at this stage for continuous ones (``r`` given)."""
     g, mass, inertia, lim, wind = mod
     ddu, tau = held
     if r is None:
         return plant_rhs(g, mass, inertia, lim, wind, y, ddu, tau), tau
     if cont is None and not lim.any:
-        return _fused_continuous(p, mass, inertia, wind, y, r, ff)
+        return _fused_continuous(p, fused, y, r, ff)
     cu, ct, sn, cs = control_law_trig(p, y, r, ff)
     if cont is None:  # every run continuous: no mixing, and the law's sin/cos serve the plant
         return plant_rhs(g, mass, inertia, lim, wind, y, cu, ct, (sn, cs)), ct
@@ -564,6 +566,11 @@ def _simulate_batch_plant(
         "seed": pb.noise_seed.copy(),
         "w_u": np.zeros(n),
         "w_tau": np.zeros(n),
+        # the fused continuous stage's per-run coefficients
+        "inv_m": 1.0 / pb.mass,
+        "j_ratio": p.J / pb.inertia,
+        "ax0": pb.wind[:, 0] / pb.mass,
+        "az0": pb.wind[:, 1] / pb.mass - p.g,
     }
     stats["t_below"] = np.where(stats["below"], 0.0, np.nan)
     at_start = side_all * s_all[:, 6] <= eps
@@ -620,12 +627,14 @@ def _simulate_batch_plant(
             held = (loc["w_u"], loc["w_tau"])
             mod = (g, m_l, j_l, lim, wind_l)
             mix = None if not any_held else cont
-            k1, tau1 = _plant_stage(p, mod, s, r1 if any_cont else None, held, mix, ff)
-            k2, _ = _plant_stage(p, mod, s + (0.5 * h) * k1, rh, held, mix, ff)
-            k3, _ = _plant_stage(p, mod, s + (0.5 * h) * k2, rh, held, mix, ff)
-            k4, _ = _plant_stage(p, mod, s + h * k3, r2, held, mix, ff)
+            fz = (loc["inv_m"], loc["j_ratio"], loc["ax0"], loc["az0"])
+            k1, tau1 = _plant_stage(p, mod, s, r1 if any_cont else None, held, mix, ff, fz)
+            k2, _ = _plant_stage(p, mod, s + (0.5 * h) * k1, rh, held, mix, ff, fz)
+            k3, _ = _plant_stage(p, mod, s + (0.5 * h) * k2, rh, held, mix, ff, fz)
+            k4, _ = _plant_stage(p, mod, s + h * k3, r2, held, mix, ff, fz)
             s_new = s + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
             if check_limits:
+                assert tau1 is not None
                 newly_hit = limit_violation(lim, s, tau1) & ~loc["hit"]
                 if np.any(newly_hit):
                     loc["hit"][newly_hit] = True
@@ -651,7 +660,7 @@ def _simulate_batch_plant(
             u_new = s[6]
             np.minimum(loc["min_u"], u_new, out=loc["min_u"])
             np.maximum(loc["max_u"], u_new, out=loc["max_u"])
-            np.minimum(loc["min_acc"], u_new * np.cos(s[4]) / loc["m"], out=loc["min_acc"])
+            np.minimum(loc["min_acc"], u_new * np.cos(s[4]) * loc["inv_m"], out=loc["min_acc"])
             np.maximum(loc["th_max"], np.abs(s[4]), out=loc["th_max"])
             if u_min is not None:
                 newly = (u_new < u_min) & ~loc["below"]
