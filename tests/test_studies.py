@@ -88,9 +88,11 @@ def test_one_worker_cli_equals_serial(serial_study: tuple[StudySpec, Path], tmp_
     out = tmp_path / "one"
     r = run_cli("montecarlo", "--runs", "60", "--chunk-size", "30", "--seed", "11", "--mass-error", "0.5",
                 "--control-rate", "1,5,20", "--torque-max", "1", "--box", "0.5,0.2,0.5,0.2,0.1,0.1",
-                "--t-final", "10", "--workers", "1", "--out", str(out), "--json")
+                "--t-final", "10", "--workers", "1", "--out", str(out), "--json", "--certify")
     assert r.returncode == 0, r.stderr
     data = json.loads(r.stdout)
+    # +-50 % is beyond the certified reach (R = 0.317): the exact part says so instead of guessing.
+    assert data["certified"]["verified"] is False and data["certified"]["ball_radius"] == 0.0
     for key in ("runs", "failures", "bounds", "chunks", "workers", "out"):
         assert key in data
     assert data["workers"] == 1 and data["runs"] == 60 and data["chunks"] == 2

@@ -310,6 +310,14 @@ def cmd_montecarlo(args: argparse.Namespace, p: Params) -> int:
         out=str(out),
         seconds=run.seconds,
     )
+    if args.certify:
+        from pvtol_sym.studies.robust import robust_certificate
+
+        if spec.mass_error == 0:
+            raise InputError("--certify needs --mass-error R > 0 (the interval m [1 - R, 1 + R] to certify)")
+        cert = robust_certificate(p, p.m * (1 - spec.mass_error), p.m * (1 + spec.mass_error), z_d=spec.target[1])
+        data["certified"] = {k: v for k, v in cert.as_json().items() if k != "P"} | {
+            "assumes": "continuous control, exact inertia, no saturation, noise or wind; altitude subsystem"}
     write_json(out / "summary.json", {k: v for k, v in data.items() if k not in ("seconds", "workers", "scheduler")}
                | {"manifest": spec.manifest()})
     figs: list[Path] = []
@@ -327,6 +335,13 @@ def cmd_montecarlo(args: argparse.Namespace, p: Params) -> int:
         lo, hi = f[name].bounds
         print(f"  {name:<11} {f[name].k:>8} failures  p = {f[name].estimate:.4g}  95 % CP [{lo:.3g}, {hi:.3g}]")
     print(f"  min thrust {summary.min_thrust:.4g} N, peak tilt {summary.peak_tilt:.4g} rad (statistical)")
+    if "certified" in data:
+        c = data["certified"]
+        lo_m, hi_m = c["mass_interval"]
+        verdict = (f"ball of radius {c['ball_radius']:.4g} of initial altitude errors, paper's start "
+                   f"{'certified' if c['paper_start'] else 'not certified'}") if c["verified"] else "nothing certified"
+        print(f"  certified (exact, continuous control, exact inertia, no limits) for m_p in [{lo_m:.4g}, {hi_m:.4g}] "
+              f"kg: {verdict}")
     for fig in figs:
         print(f"wrote {fig}")
     return 0
@@ -358,6 +373,9 @@ def register(
     mc.add_argument("--dt", default="0.01", metavar="S", help="RK4 step [s] (default %(default)s)")
     mc.add_argument("--json", action="store_true", help="print the summary as JSON")
     mc.add_argument("--no-plots", action="store_true", help="skip the two figures")
+    mc.add_argument("--certify", action="store_true",
+                    help="also certify the mass interval exactly (common quadratic Lyapunov function; "
+                         "docs/robustness.md)")
     add_plant_options(mc, study=True)
     if add_params is not None:
         add_params(mc)
