@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -401,7 +401,8 @@ def _simulate_plant(
         inputs = np.column_stack([ddu_all, tau_all])
     else:
         inputs = np.vstack(ws)
-    res = SimResult(
+    hits = np.nonzero(limit_violation(lim, states.T, inputs[:, 1]))[0]
+    return SimResult(
         t,
         states,
         inputs,
@@ -415,9 +416,9 @@ def _simulate_plant(
         feedforward=feedforward,
         dense=dense,
         reference=ref,
+        plant=plant,
+        t_limit=float(t[hits[0]]) if hits.size else None,
     )
-    hits = np.nonzero(limit_violation(lim, states.T, inputs[:, 1]))[0]
-    return replace(res, plant=plant, t_limit=float(t[hits[0]]) if hits.size else None)
 
 
 # --- summaries ------------------------------------------------------------------------------------------
