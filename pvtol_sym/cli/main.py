@@ -68,17 +68,16 @@ def _cmd_all(args: argparse.Namespace) -> int:
 
 
 def _cmd_verify(args: argparse.Namespace) -> int:
-    from pvtol_sym.verify.claims import report_json, summary_table, verify_all
+    from pvtol_sym.core.progress import set_quiet
+    from pvtol_sym.verify.claims import check_claim_ids, report_json, summary_table, verify_all
 
-    claims = verify_all(params_from_args(args))
+    set_quiet(args.quiet)
+    p = params_from_args(args)
     if args.claim:
-        known = {c.id: c for c in claims}
-        missing = [i for i in args.claim if i not in known]
-        if missing:
-            raise InputError(f"unknown claim id {', '.join(missing)}; known: {', '.join(known)}")
-        claims = [known[i] for i in args.claim]
+        check_claim_ids(args.claim)  # before anything is computed: exit 2 at once
+    claims = verify_all(p, ids=args.claim or None, progress=True)
     if args.json:
-        print(json.dumps(report_json(claims), indent=2, sort_keys=True, allow_nan=False))
+        print(json.dumps(report_json(claims, p), indent=2, sort_keys=True, allow_nan=False))
     else:
         print(summary_table(claims, brief=not args.full))
     return 0
@@ -264,6 +263,7 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     v.add_argument("--json", action="store_true", help="machine-readable report")
     v.add_argument("--full", action="store_true", help="print printed/derived forms and details too")
     v.add_argument("--claim", action="append", metavar="ID", help="only this claim (repeatable), e.g. thm3")
+    v.add_argument("--quiet", action="store_true", help="no progress lines")
     _add_params(v)
     commands["verify"] = _cmd_verify
 

@@ -16,6 +16,7 @@ from pvtol_sym.symbolic.equations import derived_quantities, latex
 from pvtol_sym.symbolic.model import m
 from pvtol_sym.symbolic.paper import printed_equations
 from pvtol_sym.verify.claims import Claim, report_json, verify_all
+from pvtol_sym.verify.record import STATUSES, summary_line, vehicle_line
 
 __all__ = ["claims_markdown", "equations_markdown", "write_claims", "write_equations"]
 
@@ -122,10 +123,16 @@ def _md_escape(text: str) -> str:
     return text.replace("|", "\\|")
 
 
-def claims_markdown(claims: list[Claim]) -> str:
+#: Report order: what is wrong first.
+_ORDER = ("refuted", "corrected", "conditional", "unverified", "confirmed", "definition")
+
+
+def claims_markdown(claims: list[Claim], p: Params | None = None) -> str:
     """The verification report, as an erratum: what is wrong first, then what was confirmed."""
-    counts = report_json(claims)["summary"]
-    order = {"refuted": 0, "corrected": 1, "conditional": 2, "unverified": 3, "confirmed": 4}
+    p = p or Params()
+    counts = report_json(claims, p)["summary"]
+    assert set(_ORDER) == set(STATUSES), "every status has a place in the report"
+    order = {s: i for i, s in enumerate(_ORDER)}
     out = [
         "# Claims report: an erratum of *PVTOL Exact Linearization Control*",
         "",
@@ -133,10 +140,14 @@ def claims_markdown(claims: list[Claim]) -> str:
         "symbolic reduction, exact rational arithmetic, or a counterexample replayed in the nonlinear closed loop.",
         "How to read it: `docs/claims.md`.",
         "",
+        f"For the vehicle and gains: {vehicle_line(p)}.",
+        "",
+        summary_line(claims) + ".",
+        "",
         "| status | count |",
         "| --- | --- |",
     ]
-    for s in ("refuted", "corrected", "conditional", "unverified", "confirmed"):
+    for s in _ORDER:
         out.append(f"| {s} | {counts[s]} |")  # type: ignore[index]
     out += ["", "## Summary", "", "| id | where | status | finding |", "| --- | --- | --- | --- |"]
     for c in sorted(claims, key=lambda c: order[c.status]):
@@ -161,9 +172,7 @@ def write_equations(p: Params, out_dir: Path) -> str:
 
 def write_claims(p: Params, out_dir: Path) -> str:
     claims = verify_all(p)
-    atomic_write_text(Path(out_dir) / "claims.md", claims_markdown(claims))
-    doc = report_json(claims)
+    atomic_write_text(Path(out_dir) / "claims.md", claims_markdown(claims, p))
+    doc = report_json(claims, p)
     atomic_write_text(Path(out_dir) / "claims.json", json.dumps(doc, indent=2, sort_keys=True, allow_nan=False) + "\n")
-    s = doc["summary"]
-    return (f"claims.md, claims.json: {s['total']} claims, {s['refuted']} refuted, {s['corrected']} corrected, "  # type: ignore[index]
-            f"{s['conditional']} conditional, {s['confirmed']} confirmed")  # type: ignore[index]
+    return "claims.md, claims.json: " + summary_line(claims)

@@ -22,7 +22,19 @@ from itertools import product
 import sympy as sp
 
 from pvtol_sym.symbolic.derivation import READINGS, Derivation, Reading, derive, equilibrium, is_zero
-from pvtol_sym.symbolic.model import FLAT_SYMBOLS, GAIN_SYMBOLS, REF_SYMBOLS, STATE, J, m, symbols_namespace, th2
+from pvtol_sym.symbolic.model import (
+    FLAT_SYMBOLS,
+    GAIN_SYMBOLS,
+    LINEAR_INPUTS,
+    REF_SYMBOLS,
+    STATE,
+    J,
+    m,
+    symbols_namespace,
+    th2,
+    time_derivative,
+    vector_field,
+)
 from pvtol_sym.symbolic.paper import PrintedEquation, printed_equations
 
 __all__ = [
@@ -37,6 +49,8 @@ __all__ = [
 
 x, x1, z, z1, th, th1, u, u1 = STATE
 u2, tau = sp.symbols("u2 tau", real=True)
+#: The lower-case k_{3,2} that (50) prints (a name defined nowhere in the paper).
+K32_LOWER = sp.Symbol("k32", real=True)
 thd, thd1, ud, ud1 = sp.symbols("thd thd1 ud ud1", real=True)
 
 LATEX_NAMES: dict[sp.Symbol, str] = {
@@ -90,12 +104,28 @@ def equal(a: sp.Expr | sp.MatrixBase, b: sp.Expr | sp.MatrixBase) -> tuple[bool,
     return True, "numeric: difference below 1e-40 at 12 exact sample points (60 digits)"
 
 
+#: The coordinates xi_1..xi_8 of a reading, for equations checked along the derived linear model (25).
+XI = sp.Matrix(sp.symbols("xi_1:9", real=True))
+
+
 @cache
-def derived_quantities(reading: str) -> dict[str, sp.Expr | sp.MatrixBase]:
-    """The derived meaning of every name the transcription uses, in one reading of the paper's state."""
+def linear_field(reading: str) -> dict[sp.Symbol, sp.Expr]:
+    """d/dt of each coordinate along the derived linear model xi' = A xi + B u_l + gamma, and of the reference."""
+    r = derive().readings[reading]
+    rhs = r.A * XI + r.B * sp.Matrix(LINEAR_INPUTS) + r.gamma
+    return {**dict(zip(XI, rhs, strict=True)), **_REF_FIELD}
+
+
+@cache
+def derived_quantities(reading: str, linear: bool = False) -> dict[str, sp.Expr | sp.MatrixBase]:
+    """The derived meaning of every name the transcription uses, in one reading of the paper's state.
+
+    With ``linear``, xi is the vector of coordinates :data:`XI` (the state enters only through it), for the
+    proof steps that are checked along the derived linear model (25) rather than through the plant.
+    """
     d: Derivation = derive()
     r: Reading = d.readings[reading]
-    xi = r.T
+    xi = XI if linear else r.T
     ref = d.ref
     mx4, mz4 = d.mx4_th2, d.mz4_th2
     a_tra = r.A[0::2, 0::2]
@@ -104,7 +134,18 @@ def derived_quantities(reading: str) -> dict[str, sp.Expr | sp.MatrixBase]:
     ref_dot = sp.Matrix([*ref[2:, 0], d.ref4[0], d.ref4[1]])
     zd2 = sp.expand(xi_d_flat[5])
     dz2 = sp.expand(d.z2 - zd2)
+    e = xi - ref  # the tracking error of (62); its equilibrium under (60) is solved for in this reading
+    e_star = r.xi_star_tracking - ref
     return {
+        # the model (4)-(7) and Definition 1
+        "p": sp.Matrix([x, z]), "mx2": sp.expand(m * d.x2), "mz2": sp.expand(m * d.z2), "Jth2": J * th2,
+        "xi_hat": sp.Matrix(STATE[:6]),
+        "K_rows": sp.Matrix([list(d.K[0, 0::2]), list(d.K[1, 1::2])]),
+        # errors from the equilibrium of the reading (what the proofs' Delta's must be for V(xi*) = 0)
+        "Delta_xi_alt": xi[1::2, :] - r.xi_star[1::2, :],
+        "e": e, "e_tra": e[0::2, :], "e_alt": e[1::2, :], "e_star": e_star,
+        "Delta_e_alt": e[1::2, :] - e_star[1::2, :],
+        "Delta_z": z - REF_SYMBOLS["zd0"],
         # derivatives of the flat outputs, from eqs (4), (5), (9)-(12)
         "x2": d.x2, "z2": d.z2, "x3": d.mx3 / m, "z3": d.mz3 / m, "x4": mx4 / m, "z4": mz4 / m,
         "E": d.E, "F": d.F, "detE": d.detE, "Einv": d.Einv, "feedback": d.feedback,
@@ -138,22 +179,40 @@ def _flat_map_at(d: Derivation, values: dict[sp.Symbol, sp.Expr]) -> sp.Matrix:
 _FLAT_NAMES = ("x2", "z2", "x3", "z3", "x4", "z4")
 
 
-def _namespace(reading: str, defined: dict[str, object]) -> dict[str, object]:
+#: d/dt along the model with u'' and theta'' free, and along the reference (x_d^(k)' = x_d^(k+1)).
+_REF_FIELD = {REF_SYMBOLS[f"{q}d{k}"]: REF_SYMBOLS[f"{q}d{k + 1}"] for q in ("x", "z") for k in range(4)}
+
+
+def _ddt(expr: sp.Expr | sp.MatrixBase, reading: str, linear: bool) -> sp.Expr | sp.MatrixBase:
+    """``ddt(...)`` of the transcription: total time derivative along the plant (flat-output names first take
+    their meaning), or along the derived linear model (25) with ``linear``."""
+    field = linear_field(reading) if linear else {**vector_field(), **_REF_FIELD}
+    e = _meaning(expr, reading, None)
+    if isinstance(e, sp.MatrixBase):
+        return e.applyfunc(lambda v: time_derivative(v, field))
+    return time_derivative(sp.sympify(e), field)
+
+
+def _namespace(reading: str, defined: dict[str, object], linear: bool = False) -> dict[str, object]:
     ns = symbols_namespace()
-    ns.update({"thd": thd, "thd1": thd1, "ud": ud, "ud1": ud1})
+    ns.update({"thd": thd, "thd1": thd1, "ud": ud, "ud1": ud1, "k32": K32_LOWER})
+    ns["ddt"] = lambda e: _ddt(e, reading, linear)
     ns.update({k: getattr(sp, k) for k in ("Matrix", "BlockMatrix", "sin", "cos", "sqrt", "Abs", "eye", "zeros")})
-    q = derived_quantities(reading)
+    q = derived_quantities(reading, linear)
     ns.update({k: v for k, v in q.items() if k not in _FLAT_NAMES})
     ns.update(defined)
     return ns
 
 
-def _meaning(expr: sp.Expr | sp.MatrixBase, reading: str, closed_by: sp.MatrixBase | None) -> sp.Expr:
+def _meaning(expr: sp.Expr | sp.MatrixBase, reading: str, closed_by: sp.MatrixBase | None,
+             law: sp.MatrixBase | None = None) -> sp.Expr:
     q = derived_quantities(reading)
     subs = {FLAT_SYMBOLS[n]: q[n] for n in _FLAT_NAMES}
     out = expr.subs(subs, simultaneous=True).subs(th2, tau / J)
     if closed_by is not None:
         out = out.subs({u2: closed_by[0], tau: closed_by[1]}, simultaneous=True)
+    if law is not None:
+        out = out.subs(dict(zip(LINEAR_INPUTS, law, strict=True)), simultaneous=True)
     return out
 
 
@@ -178,11 +237,11 @@ def _parse(text: str, ns: dict[str, object]) -> sp.Expr | sp.MatrixBase:
     return sp.parse_expr(text, local_dict=ns)
 
 
-def _assumptions(eq: PrintedEquation) -> dict[sp.Symbol, sp.Expr]:
-    out = {}
-    for a in eq.assume:
+def _assumptions(items: tuple[str, ...]) -> dict[sp.Symbol, sp.Expr]:
+    out: dict[sp.Symbol, sp.Expr] = {}
+    for a in items:
         name, value = (s.strip() for s in a.split("="))
-        out[sp.Symbol(name, real=True)] = sp.sympify(value)
+        out[sp.Symbol(name, real=True)] = sp.parse_expr(value, local_dict=symbols_namespace())
     return out
 
 
@@ -191,22 +250,27 @@ def _holds(
 ) -> tuple[bool, str, list[str]]:
     """Does ``eq`` hold in this reading, with the names in ``derived_names`` taken as derived (the others as
     printed), with or without its assumptions?"""
-    q = derived_quantities(reading)
+    linear = eq.context == "linear"
+    q = derived_quantities(reading, linear)
     defined: dict[str, object] = {}
-    base = _namespace(reading, {})
+    base = _namespace(reading, {}, linear)
     for name, text in printed_defs.items():
         if name == "T" or name in derived_names:
             continue  # T(...) is used as a function of the desired motion; its entries are checked in eq24
         defined[name] = _parse(text, base)
         base[name] = defined[name]
-    ns = _namespace(reading, defined)
+    ns = _namespace(reading, defined, linear)
     closed_by = None
     if eq.context == "closed":
         closed_by = defined.get("feedback", q["feedback"])
         closed_by = _meaning(closed_by, reading, None)
-    subs = _assumptions(eq) if assume else {}
+    subs = _assumptions(eq.assume) if assume else {}
+    at = _assumptions(eq.at)
+    law = None
+    if eq.law:
+        law = sp.Matrix([_meaning(sp.sympify(_parse(t, ns)), reading, None) for t in eq.law])
     if eq.kind == "identity":
-        members = [_meaning(_parse(s, ns), reading, closed_by).subs(subs) for s in eq.sides]
+        members = [_meaning(_parse(s, ns), reading, closed_by, law).subs(at).subs(subs) for s in eq.sides]
         first = members[0]
         diffs = []
         methods = set()
@@ -216,11 +280,17 @@ def _holds(
             if not ok:
                 diffs.append(f"member {k + 1} `{eq.sides[k]}` is not equal to member 1 `{eq.sides[0]}`"
                              + _difference_text(other, first))
+        if diffs and len(members) > 2:  # a chain of steps: name the first step that breaks it
+            for k in range(len(members) - 1):
+                if not equal(members[k], members[k + 1])[0]:
+                    diffs.insert(0, f"the chain first breaks at step {k + 1} -> {k + 2} (`{eq.sides[k]}` = "
+                                    f"`{eq.sides[k + 1]}`" + _difference_text(members[k + 1], members[k]) + ")")
+                    break
         return not diffs, "; ".join(sorted(methods)), diffs
     assert eq.printed is not None and eq.derived is not None
-    printed = _meaning(_parse(eq.printed, ns), reading, closed_by).subs(subs)
-    derived = _derived_value(eq.derived, reading, defined)
-    derived = _meaning(derived, reading, closed_by).subs(subs)
+    printed = _meaning(_parse(eq.printed, ns), reading, closed_by, law).subs(at).subs(subs)
+    derived = _derived_value(eq.derived, reading, defined, linear)
+    derived = _meaning(derived, reading, closed_by, law).subs(at).subs(subs)
     ok, method = equal(printed, derived)
     diffs = []
     if not ok and isinstance(printed, sp.MatrixBase) and isinstance(derived, sp.MatrixBase):
@@ -272,32 +342,36 @@ def _short(e: object) -> str:
 
 #: Derived quantities that the paper states in terms of a printed definition: an equilibrium claimed for
 #: (42) with gamma_u of (43) is solved with that gamma_u, so an error in (43) shows up here as it would for a reader.
-_DEPENDS: dict[str, tuple[str, ...]] = {"xi_star": ("gamma_u",), "xi_star_tracking": ("gamma_u",)}
+_DEPENDS: dict[str, tuple[str, ...]] = {"xi_star": ("gamma_u",), "xi_star_tracking": ("gamma_u",),
+                                        "e_star": ("gamma_u",)}
 
 
-def _derived_value(name: str, reading: str, defined: dict[str, object]) -> sp.Expr | sp.MatrixBase:
-    q = derived_quantities(reading)
+def _derived_value(name: str, reading: str, defined: dict[str, object],
+                   linear: bool = False) -> sp.Expr | sp.MatrixBase:
+    q = derived_quantities(reading, linear)
     if name in _DEPENDS and "gamma_u" in defined:
         gu = defined["gamma_u"]
         assert isinstance(gu, sp.MatrixBase)
         eq_ = equilibrium(q["A"], q["B"], q["K"], q["gamma"], sp.Matrix(gu))
-        return eq_ if name == "xi_star" else q["xi_d"] + eq_
+        return eq_ if name in ("xi_star", "e_star") else q["xi_d"] + eq_
     value = q[name]
     assert not callable(value)
     return value
 
 
 def _derived_latex(eq: PrintedEquation, reading: str) -> str:
-    q = derived_quantities(reading)
+    linear = eq.context == "linear"
+    q = derived_quantities(reading, linear)
     if eq.kind == "value":
         assert eq.derived is not None
         val = q[eq.derived]
         lhs = eq.latex.split(":=")[0].split("=")[0].strip()
         return f"{lhs} = {latex(val)}"
-    ns = _namespace(reading, {})
+    ns = _namespace(reading, {}, linear)
     closed_by = q["feedback"] if eq.context == "closed" else None
+    law = sp.Matrix([_meaning(sp.sympify(_parse(t, ns)), reading, None) for t in eq.law]) if eq.law else None
     first = _parse(eq.sides[0], ns)
-    value = _meaning(first, reading, closed_by)
+    value = _meaning(first, reading, closed_by, law).subs(_assumptions(eq.at)).subs(_assumptions(eq.assume))
     if isinstance(value, sp.MatrixBase):
         value = sp.Matrix(value.shape[0], value.shape[1], [sp.factor_terms(sp.trigsimp(e)) for e in value])
     else:
@@ -340,6 +414,10 @@ def compare_equation(eq: PrintedEquation, printed_defs: dict[str, str] | None = 
         text = "holds only with " + "; and ".join(needs)
         if first_failure:
             text += ". As printed: " + "; ".join(first_failure)
+        if reading != "flat" and (refs or assume):
+            _, _, in_reading = _holds(eq, reading, (), False, printed_defs)
+            if in_reading and in_reading != first_failure:
+                text += f". In the {reading} reading, as printed: " + "; ".join(in_reading)
         return Comparison(eq, "conditional", _derived_latex(eq, reading), text, as_printed)
     other = ""
     _, _, diffs_shift = _holds(eq, "shifted", refs_modes[-1], assume_modes[-1], printed_defs)
@@ -374,4 +452,4 @@ def _mentions(text: str, name: str) -> bool:
 
 
 def _uses(eq: PrintedEquation, name: str) -> bool:
-    return any(_mentions(t, name) for t in (*eq.sides, eq.printed or ""))
+    return any(_mentions(t, name) for t in (*eq.sides, *eq.law, eq.printed or ""))

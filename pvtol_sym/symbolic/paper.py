@@ -24,6 +24,9 @@ class PrintedEquation:
     defines: str | None = None
     assume: tuple[str, ...] = ()
     context: str = "open"
+    definition: bool = False  # defines a name or states the model (reported as `definition` when consistent)
+    law: tuple[str, ...] = ()  # [ul1, ul2] as this printed control law
+    at: tuple[str, ...] = ()  # substitutions that belong to the statement itself
     extra: dict[str, object] = field(default_factory=dict)
 
 
@@ -32,7 +35,8 @@ def equation_number(eq_id: str) -> int:
     return int(eq_id.removeprefix("eq"))
 
 
-_KNOWN = {"where", "latex", "kind", "sides", "derived", "printed", "defines", "assume", "context"}
+_KNOWN = {"where", "latex", "kind", "sides", "derived", "printed", "defines", "assume", "context", "definition",
+          "law", "at"}
 
 
 @cache
@@ -55,6 +59,9 @@ def printed_equations() -> tuple[PrintedEquation, ...]:
                 defines=d.get("defines"),
                 assume=tuple(d.get("assume", ())),
                 context=d.get("context", "open"),
+                definition=bool(d.get("definition", False)),
+                law=tuple(d.get("law", ())),
+                at=tuple(d.get("at", ())),
                 extra={k: v for k, v in d.items() if k not in _KNOWN},
             )
         )

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from pvtol_sym.core.params import Params
 from pvtol_sym.symbolic.paper import PrintedEquation
 
 __all__ = [
@@ -19,10 +20,13 @@ __all__ = [
     "equation_claim",
     "format_poles",
     "report_json",
+    "summary_line",
     "summary_table",
+    "vehicle_line",
 ]
 
-STATUSES = ("confirmed", "corrected", "conditional", "refuted", "unverified")
+#: Every status a claim can have; ``definition``: a definition or a premise, consistent with its uses.
+STATUSES = ("confirmed", "definition", "corrected", "conditional", "refuted", "unverified")
 Array = npt.NDArray[np.float64]
 
 
@@ -55,10 +59,23 @@ def equation_claim(c_eq: PrintedEquation, status: str, derived: str, detail: str
     return Claim(c_eq.id, "equation", status, c_eq.latex, derived, detail, cx, c_eq.where)
 
 
-def report_json(claims: list[Claim]) -> dict[str, object]:
-    """The ``--json`` document: ``{"claims": [...], "summary": {...}}``."""
+def summary_line(claims: list[Claim]) -> str:
+    """``N claims: a confirmed, b definition, ...``: every status, always (also those counted 0)."""
+    counts = {s: sum(c.status == s for c in claims) for s in STATUSES}
+    return f"{len(claims)} claims: " + ", ".join(f"{n} {s}" for s, n in counts.items())
+
+
+def vehicle_line(p: Params) -> str:
+    """The vehicle and gains a report is for."""
+    return (f"m = {p.m:g} kg, J = {p.J:g} kg m^2, g = {p.g:g} m/s^2, translation gains {list(p.k_tra)}, "
+            f"altitude gains {list(p.k_alt)}")
+
+
+def report_json(claims: list[Claim], p: Params | None = None) -> dict[str, object]:
+    """The ``--json`` document: ``{"vehicle": {...}, "claims": [...], "summary": {...}}``."""
     counts = {s: sum(c.status == s for c in claims) for s in STATUSES}
     return {
+        "vehicle": (p or Params()).as_dict(),
         "claims": [c.as_json() for c in claims],
         "summary": {"total": len(claims), **counts,
                     "not_confirmed": [c.id for c in claims if c.status != "confirmed"]},
@@ -75,7 +92,6 @@ def summary_table(claims: list[Claim], brief: bool = True) -> str:
         if not brief:
             lines.append(f"{'':<{w + 26}}printed: {c.printed}")
             lines.append(f"{'':<{w + 26}}derived: {c.derived}")
-    counts = {s: sum(c.status == s for c in claims) for s in STATUSES}
     lines.append("-" * 100)
-    lines.append(f"{len(claims)} claims: " + ", ".join(f"{n} {s}" for s, n in counts.items()))
+    lines.append(summary_line(claims))
     return "\n".join(lines)

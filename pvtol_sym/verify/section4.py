@@ -16,9 +16,19 @@ from pvtol_sym.sim.simulate import SimResult, simulate
 Array = npt.NDArray[np.float64]
 
 __all__ = [
+    "OBSERVATION_IDS",
+    "PAPER_STEP",
     "SMALL_ANGLE",
     "paper_section4_observations",
+    "sampled_run",
 ]
+
+#: The ids of :func:`paper_section4_observations`, in its order (known before anything is computed).
+OBSERVATION_IDS = (
+    "s4_thrust_never_zero", "s4_thrust_not_close_to_zero", "s4_small_angles", "s4_attitude_jump_at_start",
+    "s4_altitude_no_early_drop", "s4_two_velocity_spikes", "s4_gravity_compensated_at_start",
+    "s4_reaches_desired_state",
+)
 
 # --- the paper's Section 4 text, measured ---------------------------------------------------------------
 
@@ -138,3 +148,62 @@ def paper_section4_observations(p: Params, res: SimResult | None = None) -> list
             "holds": bool(res.status == "completed" and final_err <= 0.01 * step),
         },
     ]
+
+
+# --- Section 4's step dt = 0.25 s as a sampling period --------------------------------------------------
+
+#: The step Section 4 lists among its simulation parameters.
+PAPER_STEP = 0.25
+
+
+def sampled_run(p: Params, period: float = PAPER_STEP, t_final: float = 25.0) -> dict[str, Any]:
+    """The paper's Section 4 run with the control law sampled every ``period`` s and held (zero-order hold).
+
+    The inputs ``[u'', tau]`` of the corrected law are computed from the state at ``t_k = k period`` and held
+    until ``t_(k+1)``; in between, the plant (4)-(6) is integrated with DOP853 (rtol = atol = 1e-10). The run
+    stops early when ``|u| <= 1e-6 m g`` (the singularity) or the state leaves a box of 1e6 (divergence).
+    A minimal local loop: the general sampled-data simulator lives in :mod:`pvtol_sym.sim`.
+
+    Returns
+    -------
+    dict
+        ``t_end``, ``singular``, ``diverged``, ``u_min``, ``final_position_error_m``, ``theta_max_abs_rad``.
+    """
+    from scipy.integrate import solve_ivp
+
+    if not (math.isfinite(period) and 0.0 < period <= t_final):
+        raise ValueError(f"period must be in (0, t_final], got {period!r}")
+    s = numeric.hover_state(p)
+    ref = numeric.hover_reference(-1.0, 1.5)
+    n = int(round(t_final / period))
+    u_min, th_max = float(s[6]), 0.0
+    singular = diverged = False
+    t = 0.0
+    for k in range(n):
+        w = numeric.control(p, s, ref)
+        if not np.all(np.isfinite(w)):
+            singular = True
+            break
+
+        def rhs(_t: float, y: Array, w: Array = w) -> Array:
+            return numeric.dynamics(p, y, w)
+
+        def hit(_t: float, y: Array) -> float:
+            return abs(float(y[6])) - 1e-6 * p.hover_thrust
+
+        hit.terminal = True  # type: ignore[attr-defined]
+        sol = solve_ivp(rhs, (k * period, (k + 1) * period), s, method="DOP853", rtol=1e-10, atol=1e-10,
+                        events=hit, dense_output=False)
+        u_min = min(u_min, float(np.min(sol.y[6])))
+        th_max = max(th_max, float(np.max(np.abs(sol.y[4]))))
+        s = sol.y[:, -1]
+        t = float(sol.t[-1])
+        if sol.status == 1:
+            singular = True
+            break
+        if not np.all(np.isfinite(s)) or float(np.max(np.abs(s))) > 1e6:
+            diverged = True
+            break
+    err = float(np.hypot(s[0] - ref[0], s[2] - ref[1]))
+    return {"period_s": period, "t_end": t, "singular": singular, "diverged": diverged, "u_min": u_min,
+            "final_position_error_m": err, "theta_max_abs_rad": th_max}
