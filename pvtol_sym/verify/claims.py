@@ -507,7 +507,7 @@ def _conclusion_claim(eq: PrintedEquation, run: _Run, thm: str, chain: tuple[str
     else:
         status, tail = "unverified", f"Whether its conclusion holds is {thm}'s verdict: {t.status}."
     return Claim(
-        eq.id, "equation", status, eq.latex, rf"\|\xi_{{alt,0}}\| < {latex(proof_steps.printed_radius(radius))}",
+        eq.id, "equation", status, eq.latex, rf"\|\xi_{{alt,0}}\| < {proof_steps.printed_radius(radius)}",
         f"The implication itself is valid (lambda_max(P_alt) > 0 by eq39), but it bounds only the start: keeping "
         f"u > 0 needs ||xi_alt(t)|| below the radius for all t, and the Lyapunov bound gives "
         f"||xi_alt(t)|| <= sqrt(lambda_max/lambda_min) ||xi_alt,0|| (the factor (80) drops). {text} {tail}",

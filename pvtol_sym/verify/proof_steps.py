@@ -14,10 +14,10 @@ from typing import Any
 
 import sympy as sp
 
-from pvtol_sym.symbolic.equations import derived_quantities, latex, parse_printed
-from pvtol_sym.symbolic.model import GAIN_SYMBOLS, g
+from pvtol_sym.symbolic.equations import derived_quantities, latex
+from pvtol_sym.symbolic.model import GAIN_SYMBOLS, g, m
 
-__all__ = ["lyapunov_step", "motor_definitions", "region_step", "zero_at_equilibrium"]
+__all__ = ["lyapunov_step", "motor_definitions", "printed_radius", "region_step", "zero_at_equilibrium"]
 
 _W = sp.Matrix(sp.symbols("w1:5", real=True))
 _V = sp.Matrix(sp.symbols("v1:5", real=True))
@@ -140,6 +140,8 @@ def motor_definitions() -> dict[str, Any]:
     }
 
 
-def printed_radius(text: str) -> sp.Expr:
-    """Parse a printed radius ((81)'s ``g``, (86)'s ``|u_d cos(theta_d)/m + g|``)."""
-    return sp.sympify(parse_printed(text))
+def printed_radius(text: str) -> str:
+    """LaTeX of a printed radius ((81)'s ``g``, (86)'s ``|u_d cos(theta_d)/m + g|``); no derivation needed."""
+    ns = {"ud": sp.Symbol("ud", real=True), "thd": sp.Symbol("thd", real=True), "m": m, "g": g,
+          "Abs": sp.Abs, "cos": sp.cos}
+    return latex(sp.parse_expr(text, local_dict=ns))

@@ -136,7 +136,13 @@ def eq80_claim(p: Params, eq80: PrintedEquation, thm3: Claim) -> Claim:
     """(80)-(81) bound ||xi_alt(t)|| by ||xi_alt,0||; that needs sup_t ||exp(A_cl t)|| <= 1."""
     a = linear.closed_loop(p)
     ts = np.linspace(0.0, 30.0, 3001)
-    norms = [float(np.linalg.norm(sla.expm(a * t), 2)) for t in ts]
+    # exp(A t_k) = exp(A dt)^k: one expm and 3000 4x4 products (A is Hurwitz, so the powers do not blow up)
+    step = sla.expm(a * (ts[1] - ts[0]))
+    mats = np.empty((ts.size, 4, 4))
+    mats[0] = np.eye(4)
+    for k in range(1, ts.size):
+        mats[k] = mats[k - 1] @ step
+    norms = np.linalg.norm(mats, ord=2, axis=(1, 2)).tolist()
     i = int(np.argmax(norms))
     pl = sla.solve_continuous_lyapunov(a.T, -np.eye(4))  # P A + A^T P = -I, eq (39) with Q = I
     ev = np.linalg.eigvalsh(pl)
@@ -163,10 +169,15 @@ def eq80_claim(p: Params, eq80: PrintedEquation, thm3: Claim) -> Claim:
 
 def translation_claim(p: Params, thm3: Claim) -> Claim:
     """Section 3.4 and Conclusions: the translation dynamics stay globally asymptotically stable."""
-    d = derive()
-    r = d.readings["flat"]
-    acl = r.A - r.B * d.K
-    coupled = [(i + 1, j + 1) for i in range(0, 8, 2) for j in range(1, 8, 2) if acl[i, j] != 0 or acl[j, i] != 0]
+    from pvtol_sym.symbolic.cache import cached
+
+    def compute() -> list[list[int]]:
+        d = derive()
+        r = d.readings["flat"]
+        acl = r.A - r.B * d.K
+        return [[i + 1, j + 1] for i in range(0, 8, 2) for j in range(1, 8, 2) if acl[i, j] != 0 or acl[j, i] != 0]
+
+    coupled = [tuple(c) for c in cached("translation:coupling", compute, ("pvtol_sym.verify.region_claims",))]
     decoupled = not coupled
     poles = p.poles()["tra"]
     return Claim(
