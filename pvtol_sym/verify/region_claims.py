@@ -97,8 +97,17 @@ def region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> li
             detail = f"{limit} Every trajectory from the claimed ball keeps the thrust positive for these gains."
             status = "confirmed"
         else:
-            detail = f"{limit} The claimed radius lies inside the certified bracket: floating point cannot decide."
-            status = "unverified"
+            proof = _no_overshoot(p) if thm == "thm3" else None
+            if proof is not None and proof["verified"]:
+                detail = (f"{limit} The claimed radius g lies inside the certified bracket of r*, and r* = g exactly: "
+                          f"{proof['detail']}. So every trajectory from the open ball of radius g keeps "
+                          f"z'' + g > 0, hence u > 0, for these gains (the proof's own step (80) is still wrong).")
+                status = "confirmed"
+            else:
+                why = f" ({proof['detail']})" if proof is not None else ""
+                detail = (f"{limit} The claimed radius lies inside the certified bracket of r*: floating point cannot "
+                          f"decide, and no exact argument settled it{why}. Nothing was replayed: no counterexample.")
+                status = "unverified"
         out.append(Claim(
             thm, "theorem", status,
             rf"\text{{Theorem {3 if thm == 'thm3' else 4}: region (" + eqno + r") avoids } u = 0",
@@ -107,6 +116,19 @@ def region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> li
         ))
     out.append(_eq76_claim(p, eq76, out[-2], instant_radius, exact_radius))
     return out
+
+
+def _no_overshoot(p: Params) -> dict[str, object]:
+    """The exact no-overshoot proof for the altitude gains (cached on disk: a function of the gains and the code)."""
+    from pvtol_sym.symbolic.cache import cached
+    from pvtol_sym.verify.no_overshoot import prove_no_overshoot
+
+    def compute() -> dict[str, object]:
+        r = prove_no_overshoot(p)
+        return {"verified": r.verified, "detail": r.detail}
+
+    return dict(cached(f"no_overshoot:{[float(k).hex() for k in p.k_alt]}", compute,
+                       ("pvtol_sym.verify.no_overshoot", "pvtol_sym.verify.region_claims")))
 
 
 def _eq76_claim(p: Params, eq76: PrintedEquation, thm3: Claim, instant_radius: float,
@@ -122,8 +144,11 @@ def _eq76_claim(p: Params, eq76: PrintedEquation, thm3: Claim, instant_radius: f
     return equation_claim(
         eq76, thm3.status,
         rf"\text{{largest admissible ball radius}} = {exact_radius:.9g}\ \text{{vs}}\ g = {p.g:g}",
-        f"(76) is the region Theorem 3 claims; its verdict is Theorem 3's ({thm3.status}): trajectories from inside "
-        f"it reach u = 0 (counterexample below, replayed in the nonlinear loop). Only as a condition at t = 0, in the "
+        f"(76) is the region Theorem 3 claims; its verdict is Theorem 3's ({thm3.status}): "
+        + {"refuted": "trajectories from inside it reach u = 0 (counterexample below, replayed in the nonlinear loop).",
+           "confirmed": "every trajectory from inside it keeps u > 0 (exact proof under thm3).",
+           }.get(thm3.status, "not decided (see thm3); no counterexample.")
+        + f" Only as a condition at t = 0, in the "
         f"error coordinates of eq (49), does it keep u != 0 (distance from the origin to z'' = -g: "
         f"{instant_radius:.6g} {'>=' if at_t0 else '<'} g). Read literally with xi_alt of the shifted state "
         f"(xi_alt,3 = z'' + g), Omega even contains the singular state xi_alt = 0 (u = {u_at_zero:g}) and leaves "
@@ -151,19 +176,28 @@ def eq80_claim(p: Params, eq80: PrintedEquation, thm3: Claim) -> Claim:
     if cx is not None:
         s0 = np.array(cx["initial_state"], dtype=float)
         e0 = numeric.flat_state(p, s0)[1::2] - np.array(cx["reference"], dtype=float)[1:8:2]
-    v0 = float(e0 @ pl @ e0) if e0 is not None else float("nan")
-    lam_bound = float(ev[-1] * e0 @ e0) if e0 is not None else float("nan")
+    if e0 is None:  # no counterexample: illustrate with the worst start on the sphere of radius g
+        e0 = linear.worst_initial_error(p, p.g)[0]
+        start = "for the worst start of norm g"
+    else:
+        start = "for thm3's start"
+    v0 = float(e0 @ pl @ e0)
+    lam_bound = float(ev[-1] * e0 @ e0)
     grows = norms[i] > 1.0
     return equation_claim(
-        eq80, "refuted" if grows else "confirmed",
+        # refuted needs a replayed counterexample; without one the wrong bound is a correction (the missing factor)
+        eq80, ("refuted" if cx is not None else "corrected") if grows else "confirmed",
         rf"\sup_t \|e^{{A_{{cl}} t}}\|_2 = {norms[i]:.6g}\ (t = {ts[i]:.4g}\,\mathrm{{s}})",
         f"The first inequality holds (V_alt decreases, V_alt(0) <= lambda_max ||xi_0||^2); the second, "
-        f"lambda_max ||xi_0||^2 <= V(xi, t), cannot hold for all t since V -> 0 (for thm3's start: V(0) = {v0:.6g}, "
+        f"lambda_max ||xi_0||^2 <= V(xi, t), cannot hold for all t since V -> 0 ({start}: V(0) = {v0:.6g}, "
         f"lambda_max ||xi_0||^2 = {lam_bound:.6g}). What (81) needs is ||xi_alt(t)|| <= ||xi_alt,0||, i.e. "
         f"sup_t ||exp(A_cl t)||_2 <= 1; it is {norms[i]:.6g} at t = {ts[i]:.4g} s (grid of 3001 points on [0, 30] s), "
         f"so the error norm can grow by that factor; the correct bound from the Lyapunov function is "
-        f"sqrt(lambda_max/lambda_min) = {np.sqrt(ev[-1] / ev[0]):.6g} (Q = I). Counterexample: thm3's.",
-        thm3.counterexample if grows else None,
+        f"sqrt(lambda_max/lambda_min) = {np.sqrt(ev[-1] / ev[0]):.6g} (Q = I). "
+        + ("Counterexample: thm3's." if grows and thm3.counterexample else
+           "The step is wrong as an argument even where the ball happens to be admissible (thm3: "
+           f"{thm3.status})." if grows else ""),
+        cx if grows else None,
     )
 
 
