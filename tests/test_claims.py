@@ -29,7 +29,7 @@ def test_every_required_claim_has_a_verdict(claims) -> None:
 
 def test_json_shape(claims) -> None:
     doc = report_json(list(claims.values()))
-    assert set(doc) == {"claims", "summary"}
+    assert set(doc) == {"vehicle", "claims", "summary"}
     for rec in doc["claims"]:
         assert set(rec) == {"id", "kind", "status", "printed", "derived", "detail", "counterexample"}
     assert doc["summary"]["total"] == len(claims)

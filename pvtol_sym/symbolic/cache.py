@@ -30,7 +30,7 @@ import sympy as sp
 
 from pvtol_sym.core.io import atomic_write_text
 
-__all__ = ["FORMAT", "cache_dir", "cache_key", "cache_path", "cached"]
+__all__ = ["FORMAT", "cache_dir", "cache_key", "cache_path", "cached", "clear_memory"]
 
 #: Bumped when the layout of the cache file changes.
 FORMAT = 1
@@ -57,7 +57,12 @@ def _module_source(name: str) -> bytes:
 
 
 def cache_key(extra_modules: tuple[str, ...] = ()) -> str:
-    """SHA-256 over the transcription, the symbolic modules' and ``extra_modules``' sources, and SymPy's version."""
+    """SHA-256 of every key input (see the module docstring); memoised per process, see :func:`clear_memory`."""
+    return _cache_key(tuple(sorted(set(extra_modules))))
+
+
+@cache
+def _cache_key(extra_modules: tuple[str, ...]) -> str:
     h = hashlib.sha256()
     h.update(f"format {FORMAT}\nsympy {sp.__version__}\n".encode())
     h.update(files("pvtol_sym.symbolic").joinpath("data/paper_equations.toml").read_bytes())
@@ -133,3 +138,4 @@ def cached(name: str, compute: Callable[[], Any], modules: tuple[str, ...] = ())
 def clear_memory() -> None:
     """Forget the loaded stores and keys (tests that change a key input call this)."""
     _store.cache_clear()
+    _cache_key.cache_clear()
