@@ -87,7 +87,13 @@ def _cmd_verify(args: argparse.Namespace) -> int:
 def _cmd_codegen(args: argparse.Namespace) -> int:
     from pvtol_sym.codegen.library import write_library
 
-    files = write_library(params_from_args(args), Path(args.out))
+    p = params_from_args(args)
+    if args.gains_from is not None:
+        from pvtol_sym.cli.envelope import read_gains_file
+
+        k_tra, k_alt = read_gains_file(args.gains_from)
+        p = Params(m=p.m, J=p.J, g=p.g, k_tra=k_tra, k_alt=k_alt)  # type: ignore[arg-type]
+    files = write_library(p, Path(args.out))
     for f in files:
         print(f)
     return 0
@@ -269,6 +275,8 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
 
     c = sub.add_parser("codegen", help="write the embeddable C controller library (generated/c/)")
     c.add_argument("--out", default=str(DEFAULT_OUT / "c"), help="output folder (default %(default)s)")
+    c.add_argument("--gains-from", default=None, metavar="FILE",
+                   help="take both gain sets from a gains file (pvtol-sym design --out DIR writes DIR/gains.json)")
     _add_params(c)
     commands["codegen"] = _cmd_codegen
 
@@ -317,6 +325,9 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
     c.add_argument("file", help="a certificates/*.json file")
     commands["check-certificate"] = _cmd_check_certificate
 
+    from pvtol_sym.cli import envelope as envelope_cli  # issue 11: envelope and design
+
+    envelope_cli.register(sub, commands, _add_params, params_from_args)
     return ap, commands
 
 

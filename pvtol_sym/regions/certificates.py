@@ -360,6 +360,10 @@ def verify(cert: dict[str, Any]) -> CheckResult:
     """
     if not isinstance(cert, dict):
         raise CertificateFormatError("a certificate must be a JSON object")
+    from pvtol_sym.regions import envelope_certificate
+
+    if cert.get("format") == envelope_certificate.FORMAT:  # issue 11: full-state envelope certificates
+        return envelope_certificate.verify(cert)  # type: ignore[return-value]
     kind, a, c, b, decay = _common(cert)
     if kind == "quadratic":
         return _verify_quadratic(cert, a, c, b, decay)
