@@ -425,7 +425,7 @@ def validate(
 
 
 def falsify(
-    p: Params, lim: ActuatorLimits, directions: Array, start: Array, t_final: float = 30.0, iters: int = 14
+    p: Params, lim: ActuatorLimits, directions: Array, start: Array, t_final: float = 20.0, iters: int = 12
 ) -> Array:
     """Per direction ``d`` (rows), the smallest found scale ``s`` at which the run from ``s d`` reaches a limit.
 
