@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from pvtol_sym.cli.main import main
 from pvtol_sym.core.limits import ActuatorLimits
 from pvtol_sym.core.params import PAPER_GAINS, Params
 from pvtol_sym.regions import certificates
@@ -21,7 +22,6 @@ from pvtol_sym.regions import envelope as en
 from pvtol_sym.regions import envelope_certificate as ec
 from pvtol_sym.regions.envelope_constraints import derive
 from pvtol_sym.regions.envelope_design import paper_pole_bound, pole_bound_exact
-from pvtol_sym.cli.main import main
 from tests.conftest import run_cli
 
 LIM = ActuatorLimits.from_degrees(2.65, 35.3, 30.0, 4.0, None)
@@ -39,11 +39,12 @@ def test_derived_expressions_match_closed_forms_and_the_numeric_model(paper_para
     ex = derive()
     assert all(ex.checks.values()), ex.checks
     p = paper_params
-    subs = {ex.m: p.m, ex.g: p.g, ex.J: p.J, **dict(zip(ex.k_tra, p.k_tra)), **dict(zip(ex.k_alt, p.k_alt))}
+    subs = {ex.m: p.m, ex.g: p.g, ex.J: p.J, **dict(zip(ex.k_tra, p.k_tra, strict=True)),
+            **dict(zip(ex.k_alt, p.k_alt, strict=True))}
     f_tau = sp.lambdify([ex.e], ex.tau.subs(subs), "numpy")
     f_dth = sp.lambdify([ex.e], ex.theta_dot.subs(subs), "numpy")
-    from pvtol_sym.sim.batch import closed_loop_rhs
     from pvtol_sym.dynamics.numeric import hover_reference
+    from pvtol_sym.sim.batch import closed_loop_rhs
 
     e = rng.uniform(-2, 2, (50, 8))
     s = en.to_physical(p, e)

@@ -37,7 +37,8 @@ def _limit_options(ap: argparse.ArgumentParser) -> None:
                    help="|theta| bound [deg] (default %(default)s)")
     g.add_argument("--torque-max", type=_opt_number, default=str(_D["torque_max"]), metavar="NM",
                    help="|tau| bound [N m] (default %(default)s: 0.25 m arms x half the thrust range)")
-    g.add_argument("--rate-max", type=_opt_number, default=None, metavar="DEG/S", help="|theta'| bound [deg/s] (default none)")
+    g.add_argument("--rate-max", type=_opt_number, default=None, metavar="DEG/S",
+                   help="|theta'| bound [deg/s] (default none)")
     ap.add_argument("--directions", type=int, default=64, metavar="N",
                     help="falsification directions for the certified/limit ratios (default %(default)s; 0: skip)")
     ap.add_argument("--validate", type=int, default=0, metavar="N",
@@ -87,16 +88,19 @@ def _write(out: Path, certs: dict[str, dict[str, Any]], report: dict[str, Any], 
 def _lines(rep: dict[str, Any]) -> list[str]:
     out = [f"gains k_tra = {rep['gains']['k_tra']}, k_alt = {rep['gains']['k_alt']}"]
     for name, c in sorted(rep["certificates"].items()):
-        out.append(f"  {name:7s} ellipsoid: {'verified exactly' if c['verified'] else 'NOT VERIFIED'}; "
+        verdict = "verified exactly" if c["verified"] else "NOT VERIFIED"
+        out.append(f"  {name:7s} ellipsoid: {verdict}; "
                    f"log10 volume {c['log10_volume']:.4f}, ball radius {c['ball_radius']:.4f} ({c['method']})")
-    out.append(f"  binding limits (largest level each allows, volume ellipsoid): "
+    out.append("  binding limits (largest level each allows, volume ellipsoid): "
                + ", ".join(f"{k} {v:.5g}" for k, v in rep["certificate"]["binding_levels"].items()))
     r = rep.get("ratios") or {}
     if r:
-        out.append(f"  certified/limit over {r['n_directions']} directions: min {r['ratio_min']}, median "
-                   f"{r['ratio_median']}, max {r['ratio_max']}; {r['unbounded_directions']} directions without a limit found")
+        out.append(f"  certified/limit over {r['n_directions']} directions: min {r['ratio_min']:.4f}, median "
+                   f"{r['ratio_median']:.4f}, max {r['ratio_max']:.4f}; "
+                   f"{r['unbounded_directions']} directions without a limit found")
     for name, v in sorted((rep.get("validation") or {}).items()):
-        parts = [f"x{s}: {d['reached']}/{v['n']} reach a limit (max use {d['max_use']:.4f})" for s, d in v["scales"].items()]
+        parts = [f"x{s}: {d['reached']}/{v['n']} reach a limit (max use {d['max_use']:.4f})"
+                 for s, d in v["scales"].items()]
         out.append(f"  validation {name}: " + "; ".join(parts))
     return out
 
@@ -180,7 +184,9 @@ def read_gains_file(path: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
     out = []
     for key in ("k_tra", "k_alt"):
         v = data.get(key)
-        if not isinstance(v, list) or len(v) != 4 or any(isinstance(x, bool) or not isinstance(x, int | float) for x in v):
+        if not isinstance(v, list) or len(v) != 4 or any(
+            isinstance(x, bool) or not isinstance(x, int | float) for x in v
+        ):
             raise InputError(f"gains file {path}: {key} must be a list of 4 numbers")
         out.append(tuple(float(x) for x in v))
     return out[0], out[1]

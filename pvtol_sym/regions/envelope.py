@@ -53,7 +53,9 @@ Array = npt.NDArray[np.float64]
 #: Defaults for the paper's 1.8 kg vehicle (docs/envelope.md): thrust floor 15 % of hover (2.65 N), thrust-to-
 #: weight ratio 2 (35.3 N), 30 degrees of tilt, torque 4.0 N m (two rotors on 0.25 m arms, each spanning half
 #: the thrust range: 0.25 * (35.3 - 2.65) / 2 = 4.08 N m, rounded down).
-DEFAULT_LIMITS = {"thrust_min": 2.65, "thrust_max": 35.3, "tilt_max_deg": 30.0, "torque_max": 4.0, "rate_max_deg": None}
+DEFAULT_LIMITS: dict[str, float | None] = {
+    "thrust_min": 2.65, "thrust_max": 35.3, "tilt_max_deg": 30.0, "torque_max": 4.0, "rate_max_deg": None,
+}
 ETA = 1e-6
 POLYGON = 32
 DIGITS = 12
@@ -64,7 +66,9 @@ def check_limits(p: Params, lim: ActuatorLimits) -> ActuatorLimits:
     if lim.thrust_max is not None and lim.thrust_max <= p.hover_thrust:
         raise InputError(f"thrust-max ({lim.thrust_max:g} N) must exceed the hover thrust m g = {p.hover_thrust:.6g} N")
     if lim.thrust_min is not None and lim.thrust_min >= p.hover_thrust:
-        raise InputError(f"thrust-min ({lim.thrust_min:g} N) must be below the hover thrust m g = {p.hover_thrust:.6g} N")
+        raise InputError(
+            f"thrust-min ({lim.thrust_min:g} N) must be below the hover thrust m g = {p.hover_thrust:.6g} N"
+        )
     return lim
 
 
@@ -310,7 +314,7 @@ def _parse_cert(cert: dict[str, Any]) -> tuple[Array, float]:
 def certificate_summary(cert: dict[str, Any]) -> dict[str, float]:
     """Volume (8-ball volume ``pi^4/24`` times ``level^4 / sqrt(det P)``), ball radius, half-widths per state."""
     pm, level = _parse_cert(cert)
-    sign, logdet = np.linalg.slogdet(pm)
+    _, logdet = np.linalg.slogdet(pm)
     log_vol = math.log(math.pi**4 / 24) + 4 * math.log(level) - 0.5 * logdet
     h = np.linalg.inv(pm) * level
     return {
@@ -404,7 +408,8 @@ def boundary_points(cert: dict[str, Any], n: int, rng: np.random.Generator, scal
 
 
 def validate(
-    p: Params, lim: ActuatorLimits, cert: dict[str, Any], n: int = 10_000, scales: Sequence[float] = (1.0, 1.02, 1.05, 1.1),
+    p: Params, lim: ActuatorLimits, cert: dict[str, Any], n: int = 10_000,
+    scales: Sequence[float] = (1.0, 1.02, 1.05, 1.1),
     seed: int = 11, t_final: float = 30.0,
 ) -> dict[str, Any]:
     """Boundary (and scaled) points of a certified set in the nonlinear loop: how many reach a limit."""
@@ -556,9 +561,11 @@ def direction_ratios(env: Envelope, n: int, seed: int = 11) -> dict[str, Any]:
     names = [f"+e{i}" for i in range(8)] + [f"-e{i}" for i in range(8)]
     fin = np.isfinite(lim_ext)
     return {
-        "n_directions": int(len(d)),
-        "axes": {names[i]: {"certified": float(cert_ext[i]), "limit": _jnum(lim_ext[i]), "ratio": float(ratio[i])}
-                 for i in range(16)},
+        "n_directions": len(d),
+        "axes": {
+            names[i]: {"certified": float(cert_ext[i]), "limit": _jnum(lim_ext[i]), "ratio": float(ratio[i])}
+            for i in range(16)
+        },
         "ratio_min": float(np.min(ratio[fin])) if np.any(fin) else None,
         "ratio_median": float(np.median(ratio[fin])) if np.any(fin) else None,
         "ratio_max": float(np.max(ratio[fin])) if np.any(fin) else None,

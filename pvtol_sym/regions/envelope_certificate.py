@@ -90,7 +90,8 @@ class EnvelopeCheck:
         return ok
 
     def as_dict(self) -> dict[str, object]:
-        return {"verified": self.verified, "checks": [{"name": n, "passed": ok, "detail": d} for n, ok, d in self.checks]}
+        checks = [{"name": n, "passed": ok, "detail": d} for n, ok, d in self.checks]
+        return {"verified": self.verified, "checks": checks}
 
 
 # --- the exact problem data, derived from parameters and limits -------------------------------------------------

@@ -88,7 +88,8 @@ def _design_sdp(p: Params, lim: ActuatorLimits, alpha: float, min_ball: float) -
             continue
         score = float(prob.value)
         if best is None or score > best[0]:
-            best = (score, (qx.value, qz.value, yx.value, yz.value))
+            vals = (np.asarray(qx.value), np.asarray(qz.value), np.asarray(yx.value), np.asarray(yz.value))
+            best = (score, vals)
     if best is None:
         raise SolverError("the design LMI is infeasible for every torque budget (pole bound or ball too demanding)")
     return best[1]
