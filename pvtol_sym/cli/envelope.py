@@ -144,6 +144,8 @@ def _cmd_design(args: argparse.Namespace, params_from_args: Callable[[argparse.N
         gains = Path(args.out) / "gains.json"
         write_json(gains, gains_file(d.params))
         files.append(gains)
+    if args.plot:
+        files.append(_plot(args, {"paper (88)": d.paper, "designed": d.designed}))
     if args.json:
         print(json.dumps(rep, indent=2, sort_keys=True, allow_nan=False))
     else:
@@ -160,6 +162,25 @@ def _cmd_design(args: argparse.Namespace, params_from_args: Callable[[argparse.N
         for f in files:
             print(f"wrote {f}")
     return 0 if all(c.verified for c in d.designed.checks.values()) else 1
+
+
+def _plot(args: argparse.Namespace, envs: dict[str, Any]) -> Path:
+    import numpy as np
+
+    from pvtol_sym.outputs.envelope_figures import plot_envelope_slices
+    from pvtol_sym.regions.envelope import envelope_slice
+
+    n = args.plot_grid
+    grids = ((("theta", "z'"), np.linspace(-36, 36, n), np.linspace(-15, 15, n)),
+             (("x'", "z"), np.linspace(-25, 25, n), np.linspace(-60, 60, n)))
+    prog = _progress(args)
+    slices = {}
+    for label, env in envs.items():
+        if prog is not None:
+            prog(f"slices for the {label} gains ({2 * n * n} nonlinear runs)")
+        slices[label] = [envelope_slice(env, names, xs, ys) for names, xs, ys in grids]
+    return plot_envelope_slices(slices, Path(args.plot), title="certified envelope (solid) vs nonlinear limit "
+                                "(dashed; grey: reached by the paper's gains)")
 
 
 GAINS_FORMAT = "pvtol-sym gains"
@@ -203,6 +224,8 @@ def register(
     commands["envelope"] = lambda a: _cmd_envelope(a, params_from_args)
     d = sub.add_parser("design", help="gains whose certified envelope is largest (vs the given gains)")
     _limit_options(d)
+    d.add_argument("--plot", default=None, metavar="PNG", help="also draw envelope slices (physical units)")
+    d.add_argument("--plot-grid", type=int, default=41, metavar="N", help="grid points per slice axis (default 41)")
     d.add_argument("--pole-bound", default=None, metavar="RATE",
                    help="slowest closed-loop pole at least this fast [1/s] (default: the paper's gains', 0.259699)")
     add_params(d)

@@ -34,15 +34,20 @@ from pvtol_sym.regions import envelope_certificate as ec
 
 __all__ = [
     "DEFAULT_LIMITS",
+    "SLICE_VARIABLES",
     "Envelope",
+    "EnvelopeSlice",
     "MonitorResult",
     "boundary_points",
     "build_certificate",
     "certificate_summary",
     "check_limits",
     "compute_envelope",
+    "direction_ratios",
+    "envelope_slice",
     "falsify",
     "monitor",
+    "support_points",
     "sdp_envelope",
     "to_physical",
     "validate",
@@ -407,14 +412,33 @@ def boundary_points(cert: dict[str, Any], n: int, rng: np.random.Generator, scal
     return np.asarray(scale * w @ lchol.T)
 
 
+def support_points(p: Params, lim: ActuatorLimits, cert: dict[str, Any]) -> Array:
+    """Boundary points that maximise each linear limit's ``c^T e`` (and minimise it), and the axes' ends."""
+    pm, level = _parse_cert(cert)
+    g = np.linalg.inv(pm) * level
+    rows = []
+    for _, c, _b in ec.exact_problem(p, lim).linear:
+        cf = np.array([float(x) for x in c])
+        e = g @ cf / math.sqrt(float(cf @ g @ cf))
+        rows += [e, -e]
+    for i in range(8):
+        e = g[:, i] / math.sqrt(g[i, i])
+        rows += [e, -e]
+    return np.array(rows)
+
+
 def validate(
     p: Params, lim: ActuatorLimits, cert: dict[str, Any], n: int = 10_000,
     scales: Sequence[float] = (1.0, 1.02, 1.05, 1.1),
     seed: int = 11, t_final: float = 30.0,
 ) -> dict[str, Any]:
-    """Boundary (and scaled) points of a certified set in the nonlinear loop: how many reach a limit."""
+    """Boundary (and scaled) points of a certified set in the nonlinear loop: how many reach a limit.
+
+    The points are the support points of every linear limit (where the set touches it, both signs), the
+    ends of the axes, and random boundary points up to ``n`` in all; each is also flown scaled by ``scales``.
+    """
     rng = np.random.default_rng(seed)
-    base = boundary_points(cert, n, rng)
+    base = np.vstack([support_points(p, lim, cert), boundary_points(cert, n, rng)])[:n]
     out: dict[str, Any] = {"n": n, "t_final": t_final, "scales": {}}
     for sc in scales:
         e = base * sc
@@ -577,3 +601,59 @@ def direction_ratios(env: Envelope, n: int, seed: int = 11) -> dict[str, Any]:
 
 def _jnum(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
+
+
+# --- slices in physical units (for the figures) ------------------------------------------------------------------
+
+#: Physical state entries a slice can vary: name -> (index in [x, x', z, z', theta, theta', u, u'], unit, scale
+#: from the displayed unit to SI).
+SLICE_VARIABLES: dict[str, tuple[int, str, float]] = {
+    "x": (0, "m", 1.0), "x'": (1, "m/s", 1.0), "z": (2, "m", 1.0), "z'": (3, "m/s", 1.0),
+    "theta": (4, "deg", math.pi / 180), "theta'": (5, "deg/s", math.pi / 180),
+}
+
+
+@dataclass(frozen=True)
+class EnvelopeSlice:
+    """A 2-D slice through the physical initial states (the others at hover at the set-point).
+
+    Attributes
+    ----------
+    names, units : the two varied entries and their displayed units.
+    xs, ys : grid axes in displayed units.
+    certified : (len(ys), len(xs)) the smallest ``e^T P e / level`` over the certificates (``<= 1``: certified).
+    peak_use : same shape, the nonlinear runs' peak limit use (``>= 1``: a limit is reached).
+    """
+
+    names: tuple[str, str]
+    units: tuple[str, str]
+    xs: Array
+    ys: Array
+    certified: Array
+    peak_use: Array
+
+
+def envelope_slice(
+    env: Envelope, names: tuple[str, str], xs: npt.ArrayLike, ys: npt.ArrayLike, t_final: float = 20.0
+) -> EnvelopeSlice:
+    """Certified membership and nonlinear limit use on a grid of physical initial states."""
+    from pvtol_sym.dynamics.numeric import flat_state, hover_reference, hover_state
+
+    for nm in names:
+        if nm not in SLICE_VARIABLES:
+            raise InputError(f"slice variable must be one of {', '.join(SLICE_VARIABLES)}, got {nm!r}")
+    p = env.params
+    xa, ya = np.asarray(xs, dtype=float), np.asarray(ys, dtype=float)
+    gx, gy = np.meshgrid(xa, ya)
+    s0 = np.tile(hover_state(p), (gx.size, 1))
+    for nm, grid in zip(names, (gx, gy), strict=True):
+        idx, _, scale = SLICE_VARIABLES[nm]
+        s0[:, idx] += grid.ravel() * scale
+    e = flat_state(p, s0) - hover_reference()[:8]
+    vals = np.full(gx.size, np.inf)
+    for cert in env.certificates.values():
+        pm, level = _parse_cert(cert)
+        vals = np.minimum(vals, np.einsum("ni,ij,nj->n", e, pm, e) / level)
+    mon = monitor(p, env.limits, s0, t_final)
+    units = (SLICE_VARIABLES[names[0]][1], SLICE_VARIABLES[names[1]][1])
+    return EnvelopeSlice(names, units, xa, ya, vals.reshape(gx.shape), mon.peak.reshape(gx.shape))
