@@ -146,6 +146,8 @@ def _cmd_design(args: argparse.Namespace, params_from_args: Callable[[argparse.N
         files.append(gains)
     if args.plot:
         files.append(_plot(args, {"paper (88)": d.paper, "designed": d.designed}))
+        if d.designed.validation:
+            files.append(_plot_worst(args, d.designed))
     if args.json:
         print(json.dumps(rep, indent=2, sort_keys=True, allow_nan=False))
     else:
@@ -181,6 +183,18 @@ def _plot(args: argparse.Namespace, envs: dict[str, Any]) -> Path:
         slices[label] = [envelope_slice(env, names, xs, ys) for names, xs, ys in grids]
     return plot_envelope_slices(slices, Path(args.plot), title="certified envelope (solid) vs nonlinear limit "
                                 "(dashed; grey: reached by the paper's gains)")
+
+
+def _plot_worst(args: argparse.Namespace, env: Any) -> Path:
+    """Replay the worst boundary run and the worst run from 10 % outside (volume certificate)."""
+    from pvtol_sym.outputs.envelope_figures import plot_replays
+    from pvtol_sym.regions.envelope import replay
+
+    val = env.validation["volume"]["scales"]
+    reps = [replay(env.params, env.limits, val[s]["worst_error"], f"x{s} boundary") for s in ("1", "1.1") if s in val]
+    path = Path(args.plot).with_name(Path(args.plot).stem + "_worst.png")
+    return plot_replays(reps, path, title="worst validation runs of the designed gains' volume certificate "
+                        "(dotted: limits)")
 
 
 GAINS_FORMAT = "pvtol-sym gains"

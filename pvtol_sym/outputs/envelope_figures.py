@@ -1,4 +1,4 @@
-"""Envelope slices in physical units (drawing only: the grids come from :func:`pvtol_sym.regions.envelope.envelope_slice`)."""
+"""Envelope slices in physical units and replayed runs (drawing only; the data come from regions.envelope)."""
 
 from __future__ import annotations
 
@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from pvtol_sym.outputs.figures import _figure, _style, save_figure
-from pvtol_sym.regions.envelope import EnvelopeSlice
+from pvtol_sym.regions.envelope import EnvelopeSlice, Replay
 
-__all__ = ["plot_envelope_slices"]
+__all__ = ["plot_envelope_slices", "plot_replays"]
 
 _COLOURS = ("tab:blue", "tab:orange", "tab:green")
 
@@ -44,6 +44,29 @@ def plot_envelope_slices(slices: Mapping[str, Sequence[EnvelopeSlice]], path: Pa
             ax.set_title(f"{sl.names[0]} vs {sl.names[1]} (others: hover at the set-point)", fontsize=8)
             if j == 0:
                 ax.legend(loc="lower left", fontsize=6)
+        if title:
+            fig.suptitle(title, fontsize=9)
+        return save_figure(fig, path)
+
+
+def plot_replays(replays: Sequence[Replay], path: Path, title: str = "") -> Path:
+    """Thrust, tilt, torque and rate of replayed runs against their limits (dotted)."""
+    with _style():
+        fig, axes = _figure((9.0, 5.4), 2, 2)
+        names = list(replays[0].series)
+        for k, name in enumerate(names):
+            ax = axes[k // 2][k % 2]
+            for rp, col in zip(replays, _COLOURS, strict=False):
+                vals, lo, hi = rp.series[name]
+                ax.plot(rp.t, vals, color=col, label=f"{rp.label} (peak use {rp.peak_use:.3f})")
+            _, lo, hi = replays[0].series[name]
+            for b in (lo, hi):
+                if b is not None:
+                    ax.axhline(b, color="k", ls=":", lw=1.0)
+            ax.set_xlabel("t [s]")
+            ax.set_ylabel(name)
+            if k == 0:
+                ax.legend(fontsize=6)
         if title:
             fig.suptitle(title, fontsize=9)
         return save_figure(fig, path)

@@ -38,6 +38,7 @@ __all__ = [
     "Envelope",
     "EnvelopeSlice",
     "MonitorResult",
+    "Replay",
     "boundary_points",
     "build_certificate",
     "certificate_summary",
@@ -47,8 +48,9 @@ __all__ = [
     "envelope_slice",
     "falsify",
     "monitor",
-    "support_points",
+    "replay",
     "sdp_envelope",
+    "support_points",
     "to_physical",
     "validate",
 ]
@@ -657,3 +659,34 @@ def envelope_slice(
     mon = monitor(p, env.limits, s0, t_final)
     units = (SLICE_VARIABLES[names[0]][1], SLICE_VARIABLES[names[1]][1])
     return EnvelopeSlice(names, units, xa, ya, vals.reshape(gx.shape), mon.peak.reshape(gx.shape))
+
+
+@dataclass(frozen=True)
+class Replay:
+    """A run replayed with ``solve_ivp`` (DOP853): time series of each limited quantity and its bound."""
+
+    label: str
+    t: Array
+    series: dict[str, tuple[Array, float | None, float | None]]  # name -> (values, lower bound, upper bound)
+    peak_use: float
+
+
+def replay(p: Params, lim: ActuatorLimits, e0: npt.ArrayLike, label: str, t_final: float = 20.0) -> Replay:
+    """Replay the run from flat error ``e0`` accurately and return thrust, tilt, torque and rate over time."""
+    from pvtol_sym.dynamics.numeric import control, hover_reference
+    from pvtol_sym.sim.simulate import simulate
+
+    s0 = to_physical(p, e0)[0]
+    res = simulate(p, s0, hover_reference(), t_final, dt=0.005)
+    tau = control(p, res.states, hover_reference())[:, 1]
+    deg = 180 / math.pi
+    tilt = None if lim.tilt_max is None else lim.tilt_max * deg
+    rate = None if lim.rate_max is None else lim.rate_max * deg
+    series = {
+        "thrust u [N]": (res.states[:, 6], lim.thrust_min, lim.thrust_max),
+        "tilt theta [deg]": (res.states[:, 4] * deg, None if tilt is None else -tilt, tilt),
+        "torque tau [N m]": (tau, None if lim.torque_max is None else -lim.torque_max, lim.torque_max),
+        "rate theta' [deg/s]": (res.states[:, 5] * deg, None if rate is None else -rate, rate),
+    }
+    use = _use(p, lim, res.states.T, tau)
+    return Replay(label, res.t, series, float(max(np.max(v) for v in use.values())))
