@@ -188,3 +188,19 @@ def test_design_beats_paper(paper_params: Params) -> None:
     assert rep["compared_to_paper"]["volume_ratio"] >= 2.0
     assert rep["compared_to_paper"]["ball_ratio"] >= 1.0
     assert rep["pole_bound"]["exact_check"]
+
+
+def test_slice_consistent_and_plotted(paper_params: Params, cert: dict, tmp_path: Path) -> None:
+    from pvtol_sym.outputs.envelope_figures import plot_envelope_slices, plot_replays
+
+    env = en.Envelope(paper_params, LIM, {"volume": cert}, {"volume": ec.verify(cert)})
+    sl = en.envelope_slice(env, ("theta", "z'"), np.linspace(-40, 40, 9), np.linspace(-12, 12, 7), t_final=15.0)
+    inside = sl.certified <= 1.0
+    assert inside.any() and (~inside).any()
+    assert np.all(sl.peak_use[inside] < 1.0)  # certified physical starts never reach a limit
+    assert np.all(sl.peak_use[np.abs(sl.xs)[None, :].repeat(7, 0) > 30] >= 1.0)  # tilt beyond 30 deg at t = 0
+    path = plot_envelope_slices({"paper": [sl]}, tmp_path / "s.png")
+    assert path.stat().st_size > 10_000
+    rp = en.replay(paper_params, LIM, en.support_points(paper_params, LIM, cert)[2] * 1.1, "outside", t_final=5.0)
+    assert rp.peak_use >= 1.0  # 10 % beyond the tilt support point: the tilt limit is exceeded
+    assert plot_replays([rp], tmp_path / "r.png").stat().st_size > 10_000
