@@ -204,3 +204,15 @@ def test_slice_consistent_and_plotted(paper_params: Params, cert: dict, tmp_path
     rp = en.replay(paper_params, LIM, en.support_points(paper_params, LIM, cert)[2] * 1.1, "outside", t_final=5.0)
     assert rp.peak_use >= 1.0  # 10 % beyond the tilt support point: the tilt limit is exceeded
     assert plot_replays([rp], tmp_path / "r.png").stat().st_size > 10_000
+
+
+def test_unset_limits_and_rate_limit(paper_params: Params) -> None:
+    # Only a thrust floor: one SDP, no ceiling/torque witnesses; then a rate limit, which adds its checks.
+    for lim in (ActuatorLimits(thrust_min=0.0), ActuatorLimits(thrust_min=2.0, rate_max=0.5)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            c = en.build_certificate(paper_params, lim, en.sdp_envelope(paper_params, lim, "ball"), "sdp-ball")
+        res = ec.verify(c)
+        assert res.verified, res.failed
+        names = " ".join(n for n, _, _ in res.checks)
+        assert ("rate" in names) == (lim.rate_max is not None) and "S-lemma" not in names

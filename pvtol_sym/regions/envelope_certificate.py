@@ -9,7 +9,7 @@ With ``G = level P^-1`` (the shape matrix; computed exactly) the checks are, in 
 ``P positive definite``, ``A^T P + P A negative definite``
     LDL^T pivots of ``P`` and of ``-(A^T P + P A)``.
 linear limits ``c^T e <= b`` (thrust floor, the two tilt half-spaces)
-    ``b > 0`` and ``c^T G c <= b^2`` (the exact support function of the ellipsoid, squared).
+    ``b > 0`` and ``c^T G c < b^2`` (the exact support function of the ellipsoid, squared).
 thrust ceiling ``x''^2 + (z'' + g)^2 <= R^2``, ``R = u_max / m``
     S-lemma: with the recorded multiplier ``lambda >= 0`` the 9x9 matrix
     ``[[lambda P - D, -g d], [-g d^T, R^2 - g^2 - lambda level]]`` is positive definite (``D`` selects
@@ -218,7 +218,8 @@ def check_quadratic(
     for name, c, b in prob.linear:
         y = exact.solve(pm, c)
         s = level * _dot(c, y)
-        res.add(f"{name}: level c^T P^-1 c <= b^2", b > 0 and s <= b * b, f"{float(s) ** 0.5:.6g} <= {float(b):.6g}")
+        # strict: with no thrust floor the half-space z'' + g >= 0 must not touch u = 0
+        res.add(f"{name}: level c^T P^-1 c < b^2", b > 0 and s < b * b, f"{float(s) ** 0.5:.9g} < {float(b):.9g}")
     g = prob.g
     if prob.ceiling_sq is not None:
         lam = wit.get("s_lemma_multiplier")
