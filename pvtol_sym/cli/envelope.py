@@ -141,6 +141,10 @@ def _cmd_design(args: argparse.Namespace, params_from_args: Callable[[argparse.N
     files: list[Path] = []
     if args.out:
         files = _write(Path(args.out), d.designed.certificates, rep, "design")
+        for name, cert in sorted(d.paper.certificates.items()):  # the comparison's certificates too
+            path = Path(args.out) / f"given_{name}.json"
+            write_json(path, cert)
+            files.append(path)
         gains = Path(args.out) / "gains.json"
         write_json(gains, gains_file(d.params))
         files.append(gains)
