@@ -216,3 +216,12 @@ def test_unset_limits_and_rate_limit(paper_params: Params) -> None:
         assert res.verified, res.failed
         names = " ".join(n for n, _, _ in res.checks)
         assert ("rate" in names) == (lim.rate_max is not None) and "S-lemma" not in names
+
+
+def test_cli_defaults_match_the_documented_limits() -> None:
+    from pvtol_sym.cli import envelope as cli_env
+
+    d = en.DEFAULT_LIMITS
+    assert cli_env._D == {"thrust_min": d["thrust_min"], "thrust_max": d["thrust_max"],
+                          "tilt_max": d["tilt_max_deg"], "torque_max": d["torque_max"]}
+    assert d["rate_max_deg"] is None

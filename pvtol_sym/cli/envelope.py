@@ -63,11 +63,13 @@ def _counts(args: argparse.Namespace) -> None:
 
 
 def _progress(args: argparse.Namespace) -> Callable[[str], None] | None:
-    import sys
+    """Stage notes through :class:`pvtol_sym.core.progress.Progress` (stderr; silent with --quiet)."""
+    from pvtol_sym.core.progress import Progress
 
-    if args.quiet or args.json:
+    if args.quiet:
         return None
-    return lambda msg: print(msg, file=sys.stderr, flush=True)
+    bar = Progress(None, args.command, unit="stage")
+    return lambda msg: bar.update(note=msg)
 
 
 def _write(out: Path, certs: dict[str, dict[str, Any]], report: dict[str, Any], prefix: str) -> list[Path]:

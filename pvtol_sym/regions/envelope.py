@@ -584,12 +584,13 @@ def direction_ratios(env: Envelope, n: int, seed: int = 11) -> dict[str, Any]:
     cert_ext = env.best_extent(d)
     lim_ext = falsify(env.params, env.limits, d, cert_ext)
     ratio = cert_ext / lim_ext
-    names = [f"+e{i}" for i in range(8)] + [f"-e{i}" for i in range(8)]
     fin = np.isfinite(lim_ext)
+    names = [f"+e{i}" for i in range(8)] + [f"-e{i}" for i in range(8)]
     return {
         "n_directions": len(d),
         "axes": {
-            names[i]: {"certified": float(cert_ext[i]), "limit": _jnum(lim_ext[i]), "ratio": float(ratio[i])}
+            names[i]: {"certified": float(cert_ext[i]), "limit": _jnum(lim_ext[i]),
+                       "ratio": float(ratio[i]) if fin[i] else None}
             for i in range(16)
         },
         "ratio_min": float(np.min(ratio[fin])) if np.any(fin) else None,
