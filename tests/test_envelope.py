@@ -222,6 +222,6 @@ def test_cli_defaults_match_the_documented_limits() -> None:
     from pvtol_sym.cli import envelope as cli_env
 
     d = en.DEFAULT_LIMITS
-    assert cli_env._D == {"thrust_min": d["thrust_min"], "thrust_max": d["thrust_max"],
-                          "tilt_max": d["tilt_max_deg"], "torque_max": d["torque_max"]}
+    assert {"thrust_min": d["thrust_min"], "thrust_max": d["thrust_max"],
+                          "tilt_max": d["tilt_max_deg"], "torque_max": d["torque_max"]} == cli_env._D
     assert d["rate_max_deg"] is None
