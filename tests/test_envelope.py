@@ -225,3 +225,33 @@ def test_cli_defaults_match_the_documented_limits() -> None:
     assert {"thrust_min": d["thrust_min"], "thrust_max": d["thrust_max"],
                           "tilt_max": d["tilt_max_deg"], "torque_max": d["torque_max"]} == cli_env._D
     assert d["rate_max_deg"] is None
+
+
+@pytest.mark.parametrize("name", ["circle", "figure8", "transition"])
+def test_reference_bounds_are_rigorous(paper_params: Params, name: str) -> None:
+    from pvtol_sym.regions.envelope_tube import reference_bounds
+    from pvtol_sym.sim import trajectories as tr
+
+    ref = tr.scenario(name, paper_params).reference
+    rb = reference_bounds(ref)
+    d = ref.derivatives(np.linspace(0.0, 80.0, 40001))  # (t, order, channel)
+    eps = 1e-12
+    assert np.max(np.abs(d[:, 2, 0])) <= float(rb.ax) + eps
+    assert np.min(d[:, 2, 1]) >= float(rb.z_lo) - eps
+    for k, bound in ((2, rb.acc), (3, rb.jerk), (4, rb.snap)):
+        assert np.max(np.linalg.norm(d[:, k, :], axis=1)) <= float(bound) + eps
+
+
+def test_circle_tube_certified_and_flown(paper_params: Params, cert: dict) -> None:
+    from pvtol_sym.regions import envelope_tube as et
+    from pvtol_sym.sim import trajectories as tr
+
+    ref = tr.Circle()
+    tc = et.tube_certificate(paper_params, LIM, ref, cert)
+    assert tc.check.verified, tc.check.failed
+    assert tc.level < Fraction(cert["level"])  # the reference uses part of every limit
+    bad = et.check_tube(paper_params, LIM, tc.bounds, tc.pm, tc.level * Fraction(11, 10), tc.witnesses,
+                        tc.ball_radius_squared)
+    assert not bad.verified
+    val = et.validate_tube(paper_params, LIM, tc, ref, n=100, t_final=20.0)
+    assert val["reached"] == 0 and val["max_use"] < 1.0

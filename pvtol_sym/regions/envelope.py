@@ -373,7 +373,8 @@ def _use(p: Params, lim: ActuatorLimits, s: Array, tau: Array) -> dict[str, Arra
 
 
 def monitor(
-    p: Params, lim: ActuatorLimits, s0: npt.ArrayLike, t_final: float = 30.0, dt: float = 0.01
+    p: Params, lim: ActuatorLimits, s0: npt.ArrayLike, t_final: float = 30.0, dt: float = 0.01,
+    reference: Any = None,
 ) -> MonitorResult:
     """Fly unsaturated nonlinear runs (RK4, the batch simulator's right-hand side) and record limit use.
 
@@ -384,11 +385,17 @@ def monitor(
     from pvtol_sym.sim.batch import closed_loop_rhs
 
     s = np.ascontiguousarray(np.atleast_2d(np.asarray(s0, dtype=float)).T)
-    r = hover_reference()
+    hover = hover_reference()
+
+    def ref(t: float) -> Array:
+        return hover if reference is None else np.asarray(reference(t), dtype=float)
+
     n_steps = max(1, round(t_final / dt))
     use: dict[str, Array] | None = None
     with np.errstate(all="ignore"):
-        for _ in range(n_steps + 1):
+        for step in range(n_steps + 1):
+            t = step * dt
+            r, rh, r2 = ref(t), ref(t + 0.5 * dt), ref(t + dt)
             k1, _vz = closed_loop_rhs(p, s, r)
             now = _use(p, lim, s, p.J * k1[5])
             if use is None:
@@ -396,9 +403,9 @@ def monitor(
             else:
                 for k, v in now.items():
                     np.maximum(use[k], np.nan_to_num(v, nan=np.inf), out=use[k])
-            k2, _ = closed_loop_rhs(p, s + 0.5 * dt * k1, r)
-            k3, _ = closed_loop_rhs(p, s + 0.5 * dt * k2, r)
-            k4, _ = closed_loop_rhs(p, s + dt * k3, r)
+            k2, _ = closed_loop_rhs(p, s + 0.5 * dt * k1, rh)
+            k3, _ = closed_loop_rhs(p, s + 0.5 * dt * k2, rh)
+            k4, _ = closed_loop_rhs(p, s + dt * k3, r2)
             s = s + dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
     assert use is not None
     peak = np.max(np.stack(list(use.values())), axis=0)
