@@ -10,6 +10,7 @@ import argparse
 import json
 import warnings
 from collections.abc import Callable
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -117,14 +118,36 @@ def _cmd_envelope(args: argparse.Namespace, params_from_args: Callable[[argparse
         warnings.simplefilter("ignore")  # cvxpy's "may be inaccurate": the exact check decides
         env = compute_envelope(p, lim, n_directions=args.directions, n_validate=args.validate, progress=_progress(args))
     rep = env.as_json()
+    tubes_ok = True
+    if args.tubes:
+        from pvtol_sym.regions.envelope_tube import tube_certificate, validate_tube
+        from pvtol_sym.sim import trajectories as tr
+
+        rep["tubes"] = {}
+        for name in ("circle", "figure8", "transition"):
+            ref = tr.scenario(name, p).reference
+            tc = tube_certificate(p, lim, ref, env.certificates["volume"])
+            tubes_ok = tubes_ok and tc.check.verified
+            rep["tubes"][name] = tc.as_json()
+            if args.validate > 0:
+                rep["tubes"][name]["validation"] = validate_tube(p, lim, tc, ref, n=args.validate)
     files = _write(Path(args.out), env.certificates, rep, "envelope") if args.out else []
     if args.json:
         print(json.dumps(rep, indent=2, sort_keys=True, allow_nan=False))
     else:
         print("\n".join(_lines(rep)))
+        hover = float(Fraction(env.certificates["volume"]["level"]))
+        for name, t in sorted(rep.get("tubes", {}).items()):
+            v = t.get("validation")
+            verdict = "verified exactly" if t["verified"] else "NOT VERIFIED"
+            line = (f"  tube along {name}: {verdict}, level {t['level']:.6g} (hover {hover:.6g}), "
+                    f"ball {t['ball_radius']:.4f}")
+            if v:
+                line += f"; {v['reached']}/{v['n']} boundary runs reach a limit (max use {v['max_use']:.4f})"
+            print(line)
         for f in files:
             print(f"wrote {f}")
-    return 0 if all(c.verified for c in env.checks.values()) else 1
+    return 0 if all(c.verified for c in env.checks.values()) and tubes_ok else 1
 
 
 def _cmd_design(args: argparse.Namespace, params_from_args: Callable[[argparse.Namespace], Params]) -> int:
@@ -240,6 +263,8 @@ def register(
     """Add the ``envelope`` and ``design`` sub-commands."""
     e = sub.add_parser("envelope", help="certified full-state flight envelope under thrust/tilt/torque limits")
     _limit_options(e)
+    e.add_argument("--tubes", action="store_true",
+                   help="also certify tubes along the circle, figure-eight and transition references")
     add_params(e)
     commands["envelope"] = lambda a: _cmd_envelope(a, params_from_args)
     d = sub.add_parser("design", help="gains whose certified envelope is largest (vs the given gains)")
