@@ -201,7 +201,7 @@ def test_slice_consistent_and_plotted(paper_params: Params, cert: dict, tmp_path
     assert np.all(sl.peak_use[np.abs(sl.xs)[None, :].repeat(7, 0) > 30] >= 1.0)  # tilt beyond 30 deg at t = 0
     path = plot_envelope_slices({"paper": [sl]}, tmp_path / "s.png")
     assert path.stat().st_size > 10_000
-    rp = en.replay(paper_params, LIM, en.support_points(paper_params, LIM, cert)[2] * 1.1, "outside", t_final=5.0)
+    rp = en.limit_run(paper_params, LIM, en.support_points(paper_params, LIM, cert)[2] * 1.1, "outside", t_final=5.0)
     assert rp.peak_use >= 1.0  # 10 % beyond the tilt support point: the tilt limit is exceeded
     assert plot_replays([rp], tmp_path / "r.png").stat().st_size > 10_000
 

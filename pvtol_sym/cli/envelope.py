@@ -217,10 +217,11 @@ def _plot(args: argparse.Namespace, envs: dict[str, Any]) -> Path:
 def _plot_worst(args: argparse.Namespace, env: Any) -> Path:
     """Replay the worst boundary run and the worst run from 10 % outside (volume certificate)."""
     from pvtol_sym.outputs.envelope_figures import plot_replays
-    from pvtol_sym.regions.envelope import replay
+    from pvtol_sym.regions.envelope import limit_run
 
     val = env.validation["volume"]["scales"]
-    reps = [replay(env.params, env.limits, val[s]["worst_error"], f"x{s} boundary") for s in ("1", "1.1") if s in val]
+    reps = [limit_run(env.params, env.limits, val[s]["worst_error"], f"x{s} boundary")
+            for s in ("1", "1.1") if s in val]
     path = Path(args.plot).with_name(Path(args.plot).stem + "_worst.png")
     return plot_replays(reps, path, title="worst validation runs of the designed gains' volume certificate "
                         "(dotted: limits)")

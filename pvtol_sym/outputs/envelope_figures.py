@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pvtol_sym.outputs.figures import _figure, _style, save_figure
-from pvtol_sym.regions.envelope import EnvelopeSlice, Replay
+from pvtol_sym.outputs.style import new_figure, plot_style, save_figure
+from pvtol_sym.regions.envelope import EnvelopeSlice, LimitRun
 
 __all__ = ["plot_envelope_slices", "plot_replays"]
 
@@ -25,8 +25,8 @@ def plot_envelope_slices(slices: Mapping[str, Sequence[EnvelopeSlice]], path: Pa
     """
     labels = list(slices)
     n = len(slices[labels[0]])
-    with _style():
-        fig, axes = _figure((4.2 * n, 3.8), 1, n)
+    with plot_style():
+        fig, axes = new_figure((4.2 * n, 3.8), 1, n)
         for j in range(n):
             ax = axes[0][j]
             first = slices[labels[0]][j]
@@ -49,10 +49,10 @@ def plot_envelope_slices(slices: Mapping[str, Sequence[EnvelopeSlice]], path: Pa
         return save_figure(fig, path)
 
 
-def plot_replays(replays: Sequence[Replay], path: Path, title: str = "") -> Path:
+def plot_replays(replays: Sequence[LimitRun], path: Path, title: str = "") -> Path:
     """Thrust, tilt, torque and rate of replayed runs against their limits (dotted)."""
-    with _style():
-        fig, axes = _figure((9.0, 5.4), 2, 2)
+    with plot_style():
+        fig, axes = new_figure((9.0, 5.4), 2, 2)
         names = list(replays[0].series)
         for k, name in enumerate(names):
             ax = axes[k // 2][k % 2]

@@ -37,8 +37,8 @@ __all__ = [
     "SLICE_VARIABLES",
     "Envelope",
     "EnvelopeSlice",
+    "LimitRun",
     "MonitorResult",
-    "Replay",
     "boundary_points",
     "build_certificate",
     "certificate_summary",
@@ -47,8 +47,8 @@ __all__ = [
     "direction_ratios",
     "envelope_slice",
     "falsify",
+    "limit_run",
     "monitor",
-    "replay",
     "sdp_envelope",
     "support_points",
     "to_physical",
@@ -670,7 +670,7 @@ def envelope_slice(
 
 
 @dataclass(frozen=True)
-class Replay:
+class LimitRun:
     """A run replayed with ``solve_ivp`` (DOP853): time series of each limited quantity and its bound."""
 
     label: str
@@ -679,8 +679,8 @@ class Replay:
     peak_use: float
 
 
-def replay(p: Params, lim: ActuatorLimits, e0: npt.ArrayLike, label: str, t_final: float = 20.0) -> Replay:
-    """Replay the run from flat error ``e0`` accurately and return thrust, tilt, torque and rate over time."""
+def limit_run(p: Params, lim: ActuatorLimits, e0: npt.ArrayLike, label: str, t_final: float = 20.0) -> LimitRun:
+    """LimitRun the run from flat error ``e0`` accurately and return thrust, tilt, torque and rate over time."""
     from pvtol_sym.dynamics.numeric import control, hover_reference
     from pvtol_sym.sim.simulate import simulate
 
@@ -697,4 +697,4 @@ def replay(p: Params, lim: ActuatorLimits, e0: npt.ArrayLike, label: str, t_fina
         "rate theta' [deg/s]": (res.states[:, 5] * deg, None if rate is None else -rate, rate),
     }
     use = _use(p, lim, res.states.T, tau)
-    return Replay(label, res.t, series, float(max(np.max(v) for v in use.values())))
+    return LimitRun(label, res.t, series, float(max(np.max(v) for v in use.values())))
