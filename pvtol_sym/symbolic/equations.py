@@ -366,6 +366,7 @@ def _derived_latex(eq: PrintedEquation, reading: str) -> str:
         assert eq.derived is not None
         val = q[eq.derived]
         lhs = eq.latex.split(":=")[0].split("=")[0].strip()
+        lhs = lhs.removeprefix(r"\begin{aligned}").rstrip("&").strip()  # a printed aligned block's first lhs
         return f"{lhs} = {latex(val)}"
     ns = _namespace(reading, {}, linear)
     closed_by = q["feedback"] if eq.context == "closed" else None
