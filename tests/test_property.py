@@ -2,8 +2,8 @@
 
 Random masses, inertias, gravities and Hurwitz gain sets (poles spread over [-20, -0.01], real or in complex
 pairs) go through ``simulate``, ``codegen``, ``region`` (the command, in-process) and the Theorem 3 claim.
-Each command must end within :data:`PER_COMMAND_S` seconds (a hang guard, not a speed target: the machine
-may be loaded) with exit 0 or 2, or 3 with a named solver bound, and never a traceback. Then:
+Each command must end within a stated CPU time (:data:`DEFAULT_COMMAND_S`, :data:`PER_COMMAND_S`: a hang
+guard, not a speed target) with exit 0 or 2, or 3 with a named solver bound, and never a traceback. Then:
 
 * the exact limit matches a brute-force ``expm`` grid (plus a bounded local refinement) to 1e-6 relative;
 * no certified ball (every certificate checked exactly) exceeds the exact limit's upper bracket.
@@ -35,8 +35,10 @@ from pvtol_sym.regions import linear  # noqa: E402
 
 EXAMPLES = int(os.environ.get("PVTOL_PROPERTY_EXAMPLES", "5"))
 FULL_REGION = os.environ.get("PVTOL_PROPERTY_REGION", "") == "1"
-#: Hang guard per command [s].
-PER_COMMAND_S = 120.0
+#: Hang guard per command: CPU seconds of this process (all threads), so that a loaded machine does not fail
+#: it; the full ``region`` (SOS programmes, long mode only) gets more.
+PER_COMMAND_S = {"region": 600.0}
+DEFAULT_COMMAND_S = 120.0
 #: Agreement of the exact limit with the brute-force grid (relative).
 TOL_LIMIT = 1e-6
 
@@ -81,16 +83,17 @@ def _vehicle_args(p: Params) -> list[str]:
 
 
 def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     try:
         code = main(argv)
     except SystemExit as exc:  # argparse's own exit (status 2)
         code = int(exc.code or 0)
     except BaseException:  # a traceback is exactly what this test forbids
         pytest.fail(f"{argv[0]} raised:\n{traceback.format_exc()}")
-    elapsed = time.perf_counter() - t0
+    elapsed = time.process_time() - t0
     out, err = capsys.readouterr()
-    assert elapsed < PER_COMMAND_S, f"{argv[0]} took {elapsed:.0f} s"
+    bound = PER_COMMAND_S.get(argv[0], DEFAULT_COMMAND_S)
+    assert elapsed < bound, f"{argv[0]} took {elapsed:.0f} s of CPU (bound {bound:.0f} s)"
     assert code in (0, 2, 3), (argv, code, err)
     if code:
         lines = [ln for ln in err.splitlines() if ln.startswith("pvtol-sym:")]
