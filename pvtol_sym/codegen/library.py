@@ -404,7 +404,8 @@ def write_library(p: Params, target: Path) -> list[Path]:
     >>> import tempfile
     >>> folder = Path(tempfile.mkdtemp()) / "c"
     >>> [f.name for f in write_library(Params(m=1.2, J=0.05), folder)]
-    ['pvtol_controller.h', 'pvtol_controller.c', 'pvtol_casadi_kernels.h', 'pvtol_params_default.h']
+    ['pvtol_controller.h', 'pvtol_controller.c', 'pvtol_casadi_kernels.h', 'pvtol_params_default.h', 'CMakeLists.txt',
+     'pvtol_controller.pc.in']
     >>> import shutil; shutil.rmtree(folder.parent)
 
     Raises
