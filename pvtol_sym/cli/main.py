@@ -56,14 +56,19 @@ def params_from_args(args: argparse.Namespace) -> Params:
 def _cmd_all(args: argparse.Namespace) -> int:
     from pvtol_sym.outputs.generate import regenerate
 
+    from pvtol_sym.core.progress import set_quiet
+
+    set_quiet(args.quiet)
     p = params_from_args(args)
     out = Path(args.out)
     print(f"regenerating {out}/ ...")
-    regenerate(out, p)
-    from pvtol_sym.verify.claims import summary_table, verify_all
+    regenerate(out, p, jobs=args.jobs)
+    from pvtol_sym.verify.record import Claim, summary_table
 
+    # the claims stage ran in a worker process: read its report instead of verifying a second time
+    doc = json.loads((out / "claims.json").read_text(encoding="utf-8"))
     print()
-    print(summary_table(verify_all(p), brief=True))
+    print(summary_table([Claim(**rec) for rec in doc["claims"]], brief=True))
     return 0
 
 
@@ -256,6 +261,8 @@ def _build_parser() -> tuple[argparse.ArgumentParser, dict[str, Command]]:
 
     a = sub.add_parser("all", help="regenerate everything under generated/ and print the verification summary")
     a.add_argument("--out", default=str(DEFAULT_OUT), help="output folder (default %(default)s)")
+    a.add_argument("--quiet", action="store_true", help="no progress lines")
+    a.add_argument("--jobs", type=int, default=None, metavar="N", help="worker processes (default: up to 2)")
     _add_params(a)
     commands["all"] = _cmd_all
 

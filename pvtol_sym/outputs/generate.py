@@ -75,23 +75,57 @@ def _check_replaceable(out: Path) -> None:
                          f"folder); refusing to replace it")
 
 
-def regenerate(out: Path, params: Params, log: Callable[[str], None] = print) -> list[str]:
+def _run_stage(stage: Stage, params: Params, tmp: Path) -> tuple[str, float]:
+    t0 = time.perf_counter()
+    summary = stage.run(params, tmp)
+    return summary, time.perf_counter() - t0
+
+
+def regenerate(out: Path, params: Params, log: Callable[[str], None] = print, jobs: int | None = None) -> list[str]:
     """Run every stage into a temporary tree and swap it in for ``out``. Returns the summary lines.
+
+    The stages are independent (each writes its own files), so they run in a pool of ``jobs`` processes
+    (default: up to 2, the cores CI has); the summary lines are logged in stage order whatever finishes first,
+    and each file's bytes do not depend on which process wrote it.
 
     Raises
     ------
     InputError
         If ``out`` exists but is not an earlier output folder (it would be replaced whole).
     """
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    from pvtol_sym.core.progress import Progress
+
     out = Path(out)
     _check_replaceable(out)
+    todo = stages()
+    n_jobs = max(1, min(len(todo), jobs if jobs is not None else min(2, os.cpu_count() or 1)))
     lines: list[str] = []
-    with atomic_dir(out) as tmp:
-        for stage in stages():
-            t0 = time.perf_counter()
-            summary = stage.run(params, tmp)
-            line = f"{stage.name:<12} {time.perf_counter() - t0:6.2f} s  {summary}"
+    with atomic_dir(out) as tmp, Progress(len(todo), "all", unit="stage") as bar:
+        if n_jobs == 1:
+            results = []
+            for stage in todo:
+                results.append(_run_stage(stage, params, tmp))
+                bar.update(note=stage.name)
+        else:
+            with ProcessPoolExecutor(n_jobs) as pool:
+                # the slowest stages first, so that the two processes finish together
+                futures = {st.name: pool.submit(_run_stage, st, params, tmp) for st in
+                           sorted(todo, key=lambda st: _EXPECTED_ORDER.index(st.name)
+                                  if st.name in _EXPECTED_ORDER else len(_EXPECTED_ORDER))}
+                results = []
+                for stage in todo:
+                    results.append(futures[stage.name].result())
+                    bar.update(note=stage.name)
+        for stage, (summary, seconds) in zip(todo, results, strict=True):
+            line = f"{stage.name:<12} {seconds:6.2f} s  {summary}"
             log(line)
             lines.append(line)
         write_json(tmp / "MANIFEST.json", manifest(tmp, params))
     return lines
+
+
+#: Submission order for the pool: longest first (measured), the rest after.
+_EXPECTED_ORDER = ("claims", "certificates", "figures", "equations", "c")

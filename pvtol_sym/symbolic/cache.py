@@ -16,6 +16,7 @@ the user's cache folder, never the package directory: ``$PVTOL_SYM_CACHE`` if se
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
@@ -97,11 +98,10 @@ class _Store:
         self.entries[name] = value
         if self.path is None:
             return
-        try:
+        # a read-only home must not stop the verification; it only stays slow
+        with contextlib.suppress(OSError):
             atomic_write_text(self.path, json.dumps({"key": self.key, "sympy": sp.__version__,
                                                      "entries": self.entries}, sort_keys=True, allow_nan=False))
-        except OSError:
-            pass  # a read-only home must not stop the verification; it only stays slow
 
 
 @cache

@@ -28,8 +28,8 @@ from pvtol_sym.symbolic.derivation import derive, equilibrium
 from pvtol_sym.symbolic.equations import compare_equation, equal, latex, parse_printed
 from pvtol_sym.symbolic.model import GAIN_SYMBOLS, STATE, J, g, m
 from pvtol_sym.symbolic.paper import PrintedEquation, equation_number, printed_equations
-from pvtol_sym.verify.record import STATUSES, Claim, equation_claim, format_poles, report_json, summary_table
 from pvtol_sym.verify import proof_steps
+from pvtol_sym.verify.record import STATUSES, Claim, equation_claim, format_poles, report_json, summary_table
 from pvtol_sym.verify.region_claims import eq80_claim, reference_claim, region_claims, translation_claim
 from pvtol_sym.verify.replay import replay_record
 from pvtol_sym.verify.section4 import OBSERVATION_IDS, PAPER_STEP, sampled_run
@@ -468,8 +468,8 @@ def _eq78_claim(eq: PrintedEquation) -> Claim:
         eq.id, "equation", "corrected" if r["holds"] is False else "unverified", eq.latex,
         r"V(\xi, t) - V_{alt}(\xi_{alt}) = " + r["gap_at_hover"].replace("**", "^")
         + r" \text{ at } \xi_{tra} = 0,\ \xi_{alt} = [0, 0, g, 0]",
-        f"the printed V_alt uses xi_alt where (48) uses Delta xi_alt = xi_alt - [0, 0, g, 0], so the inequality fails at "
-        f"the point xi_tra = 0, xi_alt = [0, 0, g, 0] (the hover equilibrium where (49) holds): V - V_alt = "
+        f"the printed V_alt uses xi_alt where (48) uses Delta xi_alt = xi_alt - [0, 0, g, 0], so the inequality "
+        f"fails at the point xi_tra = 0, xi_alt = [0, 0, g, 0] (the hover equilibrium where (49) holds): V - V_alt = "
         f"{r['gap_at_hover']} < 0 for every positive definite P_alt (p33 > 0; exact, symbolic P). It holds with "
         f"V_alt := Delta xi_alt^T P_alt Delta xi_alt (then V - V_alt = xi_tra^T P_tra xi_tra >= 0). A point, not a "
         f"trajectory: no replay.",
@@ -618,7 +618,7 @@ class _Run:
     def _put(self, c: Claim) -> None:
         self.done[c.id] = c
 
-    def _build(self, cid: str) -> None:  # noqa: C901 - one dispatch table
+    def _build(self, cid: str) -> None:
         p, eqs = self.p, self.eqs
         if cid in _REGION_GROUP:
             for rc in region_claims(p, eqs["eq76"], eqs["eq82"]):

@@ -106,7 +106,7 @@ def zero_at_equilibrium(which: str) -> dict[str, Any]:
 
 def region_step(which: str) -> dict[str, Any]:
     """(78): V >= V_alt; (79): V_alt' = -xi_alt^T Q xi_alt along (50). Exact, symbolic P and gains."""
-    p, pt = _sym("p"), _sym("r")
+    p, _pt = _sym("p"), _sym("r")
     aa = _closed(2)
     if which == "78":
         # V - V_alt at xi_tra = 0, xi_alt = c (the hover equilibrium in the reading where (49) holds): -c^T P c.
@@ -130,7 +130,7 @@ def motor_definitions() -> dict[str, Any]:
     sol = sp.solve([sp.Eq(u, f1 + f2), sp.Eq(tau, lv * (f2 - f1))], [f1, f2], dict=True)
     ok = len(sol) == 1
     s = sol[0] if ok else {}
-    u_of_w = sp.expand((k1 * w1**2 + k2 * w2**2))
+    u_of_w = sp.expand(k1 * w1**2 + k2 * w2**2)
     return {
         "unique": ok,
         "f1": str(s.get(f1)), "f2": str(s.get(f2)),

@@ -175,7 +175,7 @@ def sampled_run(p: Params, period: float = PAPER_STEP, t_final: float = 25.0) ->
         raise ValueError(f"period must be in (0, t_final], got {period!r}")
     s = numeric.hover_state(p)
     ref = numeric.hover_reference(-1.0, 1.5)
-    n = int(round(t_final / period))
+    n = round(t_final / period)
     u_min, th_max = float(s[6]), 0.0
     singular = diverged = False
     t = 0.0
