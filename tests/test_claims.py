@@ -93,8 +93,8 @@ def test_thm2_feedforward_removes_the_circle_error(claims) -> None:
 def test_verdicts_follow_the_parameters() -> None:
     """The verdict is computed for the vehicle at hand, not stored. ||c^T exp(A t)|| = 1 at t = 0, so the exact
     limit never exceeds g: gains with no overshoot in z'' put Theorem 3's radius g exactly on the limit, which
-    floating point cannot decide (unverified, with a reason, never a guess), while the 2g ball of Theorem 4
-    still fails."""
+    floating point cannot decide; the exact no-overshoot proof then confirms it (never a guess), while the 2g
+    ball of Theorem 4 still fails."""
     from pvtol_sym.regions.linear import closed_loop, peak_output_gain, thrust_constraint
     from pvtol_sym.verify.claims import verify_all
 
@@ -102,7 +102,7 @@ def test_verdicts_follow_the_parameters() -> None:
     c_vec, _ = thrust_constraint(p)
     assert peak_output_gain(closed_loop(p), c_vec).gain == pytest.approx(1.0, abs=1e-9)
     c = {x.id: x for x in verify_all(p)}
-    assert c["thm3"].status == "unverified" and "cannot decide" in c["thm3"].detail
+    assert c["thm3"].status == "confirmed" and "exact proof" in c["thm3"].detail
     assert c["thm3"].counterexample is None
     assert c["thm4"].status == "refuted"
 
