@@ -54,9 +54,8 @@ def params_from_args(args: argparse.Namespace) -> Params:
 
 
 def _cmd_all(args: argparse.Namespace) -> int:
-    from pvtol_sym.outputs.generate import regenerate
-
     from pvtol_sym.core.progress import set_quiet
+    from pvtol_sym.outputs.generate import regenerate
 
     set_quiet(args.quiet)
     p = params_from_args(args)

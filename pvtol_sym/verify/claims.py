@@ -605,8 +605,6 @@ class _Run:
     def get(self, cid: str) -> Claim:
         if cid not in self.done:
             self._build(cid)
-            if self.progress is not None:
-                self.progress.update(note=cid)
         return self.done[cid]
 
     def section4_run(self) -> SimResult:
@@ -712,8 +710,10 @@ def verify_all(p: Params | None = None, ids: list[str] | None = None, progress: 
         bar = Progress(len(wanted), "verify") if progress else None
         run = _Run(p, bar)
         try:
-            for cid in wanted:
+            for cid in wanted:  # one step per requested claim (dependencies are computed inside a step)
                 run.get(cid)
+                if bar is not None:
+                    bar.update(note=cid)
         finally:
             if bar is not None:
                 bar.close()
