@@ -55,5 +55,6 @@ def test_verify_json(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
     ids = [c["id"] for c in doc["claims"]]
-    assert ids[0] == "eq9" and "thm4" in ids and "eq88" in ids
+    assert [i for i in ids if i.startswith("eq")] == [f"eq{n}" for n in range(1, 89)]  # no gaps
+    assert "thm4" in ids and doc["vehicle"]["m"] == 1.8
     assert doc["summary"]["refuted"] >= 2
