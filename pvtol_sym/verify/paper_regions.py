@@ -7,13 +7,16 @@ exact limit, with an optimised counterexample replayed in the nonlinear closed l
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
 
 from pvtol_sym.core.params import Params
-from pvtol_sym.regions.analysis import RegionReport
 from pvtol_sym.regions.ball import ball_verdict
+
+if TYPE_CHECKING:  # the SDP module imports cvxpy (2 s); verify needs only the type
+    from pvtol_sym.regions.analysis import RegionReport
 
 Array = npt.NDArray[np.float64]
 
