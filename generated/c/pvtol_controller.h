@@ -24,7 +24,7 @@ typedef double pvtol_real; /* the default build: every pvtol_real below is a dou
 #define PVTOL_OK 0
 #define PVTOL_ERR_SINGULAR 1  /* |u| <= p->u_eps */
 #define PVTOL_ERR_NONFINITE 2 /* a NaN or infinity in any input, or a result that overflowed */
-#define PVTOL_ERR_PARAM 3     /* m, J or g not positive and finite; u_eps < 0; a NULL pointer */
+#define PVTOL_ERR_PARAM 3     /* m, J or g not a positive normal number; u_eps < 0; a NULL pointer */
 
 typedef struct {
   pvtol_real m, J, g;

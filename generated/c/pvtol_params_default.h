@@ -7,10 +7,17 @@
 #ifndef PVTOL_PARAMS_DEFAULT_H
 #define PVTOL_PARAMS_DEFAULT_H
 
+/* A constant of type pvtol_real: 1.5 or 1.5f, so the float build needs no conversion (-Wconversion). */
+#ifdef PVTOL_FLOAT
+#define PVTOL_REAL_C(x) x##f
+#else
+#define PVTOL_REAL_C(x) x
+#endif
+
 #define PVTOL_PARAMS_DEFAULT \
-  { 1.8, 0.79, 9.81, \
-    { 1.0, 3.58776721, 3.29779822, 2.75601096 }, \
-    { 1.0, 3.58776721, 3.29779822, 2.75601096 }, \
-    1.7658e-05 }
+  { PVTOL_REAL_C(1.8), PVTOL_REAL_C(0.79), PVTOL_REAL_C(9.81), \
+    { PVTOL_REAL_C(1.0), PVTOL_REAL_C(3.58776721), PVTOL_REAL_C(3.29779822), PVTOL_REAL_C(2.75601096) }, \
+    { PVTOL_REAL_C(1.0), PVTOL_REAL_C(3.58776721), PVTOL_REAL_C(3.29779822), PVTOL_REAL_C(2.75601096) }, \
+    PVTOL_REAL_C(1.7658e-05) }
 
 #endif /* PVTOL_PARAMS_DEFAULT_H */
