@@ -29,7 +29,6 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -40,6 +39,7 @@ import numpy.typing as npt
 from pvtol_sym.core import exact
 from pvtol_sym.core.errors import InputError
 from pvtol_sym.core.params import Params
+from pvtol_sym.regions.checks import CheckResult
 
 __all__ = [
     "FORMAT",
@@ -80,32 +80,6 @@ class NotACertificateError(CertificateFormatError):
 #: Leading bytes of files users may pass by mistake (``certificates/*`` next to figures), for the message.
 _BINARY_SIGNATURES = {b"\x89PNG": "a PNG image", b"%PDF": "a PDF document", b"\x7fELF": "an executable",
                       b"PK\x03\x04": "a zip archive", b"\x1f\x8b": "a gzip archive"}
-
-
-@dataclass
-class CheckResult:
-    """Outcome of the exact checks: ``verified`` iff every check passed."""
-
-    kind: str
-    checks: list[tuple[str, bool, str]] = field(default_factory=list)
-
-    @property
-    def verified(self) -> bool:
-        return bool(self.checks) and all(ok for _, ok, _ in self.checks)
-
-    @property
-    def failed(self) -> list[str]:
-        return [name for name, ok, _ in self.checks if not ok]
-
-    def add(self, name: str, ok: bool, detail: str = "") -> bool:
-        self.checks.append((name, ok, detail))
-        return ok
-
-    def as_dict(self) -> dict[str, object]:
-        return {
-            "verified": self.verified,
-            "checks": [{"name": n, "passed": ok, "detail": d} for n, ok, d in self.checks],
-        }
 
 
 # --- writing ---------------------------------------------------------------------------------------------
@@ -419,7 +393,7 @@ def verify(cert: dict[str, Any]) -> CheckResult:
     from pvtol_sym.regions import envelope_certificate
 
     if cert.get("format") == envelope_certificate.FORMAT:  # issue 11: full-state envelope certificates
-        return envelope_certificate.verify(cert)  # type: ignore[return-value]
+        return envelope_certificate.verify(cert)
     kind, a, c, b, decay = _common(cert)
     if kind == "quadratic":
         return _verify_quadratic(cert, a, c, b, decay)

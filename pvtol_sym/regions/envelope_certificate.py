@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from fractions import Fraction
 from typing import Any
 
@@ -43,6 +43,7 @@ from pvtol_sym.core import exact
 from pvtol_sym.core.errors import InputError
 from pvtol_sym.core.limits import ActuatorLimits
 from pvtol_sym.core.params import Params
+from pvtol_sym.regions.checks import CheckResult
 
 __all__ = [
     "COORDINATES",
@@ -70,28 +71,8 @@ class EnvelopeFormatError(InputError):
     """The file is not a readable, self-consistent envelope certificate (exit status 2)."""
 
 
-@dataclass
-class EnvelopeCheck:
-    """Outcome of the exact checks (same interface as :class:`pvtol_sym.regions.certificates.CheckResult`)."""
-
-    kind: str
-    checks: list[tuple[str, bool, str]] = field(default_factory=list)
-
-    @property
-    def verified(self) -> bool:
-        return bool(self.checks) and all(ok for _, ok, _ in self.checks)
-
-    @property
-    def failed(self) -> list[str]:
-        return [name for name, ok, _ in self.checks if not ok]
-
-    def add(self, name: str, ok: bool, detail: str = "") -> bool:
-        self.checks.append((name, ok, detail))
-        return ok
-
-    def as_dict(self) -> dict[str, object]:
-        checks = [{"name": n, "passed": ok, "detail": d} for n, ok, d in self.checks]
-        return {"verified": self.verified, "checks": checks}
+#: The envelope's checks have the same record as every certificate's.
+EnvelopeCheck = CheckResult
 
 
 # --- the exact problem data, derived from parameters and limits -------------------------------------------------
