@@ -9,15 +9,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from pvtol_sym.core.io import atomic_write_bytes
+from pvtol_sym.outputs.style import plot_style, save_figure
 from pvtol_sym.studies.summary import Bin, StudySummary
 
 __all__ = ["write_study_figures"]
@@ -25,17 +21,14 @@ __all__ = ["write_study_figures"]
 _SERIES = (("singularity", "thrust reached u = 0", "tab:red", "o"), ("limit", "limit hit", "tab:blue", "s"))
 
 
-def _save(fig: Figure, path: Path) -> None:
-    import io
-
-    buf = io.BytesIO()
-    FigureCanvasAgg(fig)
-    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
-    atomic_write_bytes(path, buf.getvalue())
-
-
 def _panel(bins: list[Bin], xs: np.ndarray, xlabel: str, title: str, path: Path, log_x: bool = False) -> None:
+    with plot_style(None):
+        _draw_panel(bins, xs, xlabel, title, path, log_x)
+
+
+def _draw_panel(bins: list[Bin], xs: np.ndarray, xlabel: str, title: str, path: Path, log_x: bool) -> None:
     fig = Figure(figsize=(6.4, 4.2))
+    FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     span = float(np.ptp(xs)) if xs.size > 1 else 1.0
     for i, (key, label, colour, marker) in enumerate(_SERIES):
@@ -56,7 +49,7 @@ def _panel(bins: list[Bin], xs: np.ndarray, xlabel: str, title: str, path: Path,
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path, dpi=110)
 
 
 def write_study_figures(summary: StudySummary, out: Path) -> list[Path]:
