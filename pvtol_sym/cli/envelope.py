@@ -31,7 +31,7 @@ def _opt_number(text: str) -> str | None:
 def _limit_options(ap: argparse.ArgumentParser) -> None:
     g = ap.add_argument_group("limits (defaults: the paper's 1.8 kg vehicle, docs/envelope.md; 'none' unsets one)")
     g.add_argument("--thrust-min", type=_opt_number, default=str(_D["thrust_min"]), metavar="N",
-                   help="thrust floor [N] (default %(default)s: 15 %% of hover m g = 17.66 N)")
+                   help="thrust floor [N] (default %(default)s: 15 %% of the hover thrust m g = 17.66 N)")
     g.add_argument("--thrust-max", type=_opt_number, default=str(_D["thrust_max"]), metavar="N",
                    help="thrust ceiling [N] (default %(default)s: thrust-to-weight ratio 2)")
     g.add_argument("--tilt-max", type=_opt_number, default=str(_D["tilt_max"]), metavar="DEG",
@@ -262,13 +262,28 @@ def register(
     params_from_args: Callable[[argparse.Namespace], Params],
 ) -> None:
     """Add the ``envelope`` and ``design`` sub-commands."""
-    e = sub.add_parser("envelope", help="certified full-state flight envelope under thrust/tilt/torque limits")
+    e = sub.add_parser(
+        "envelope", help="certified full-state flight envelope under thrust/tilt/torque limits",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="From which full states can the controller be switched on so that thrust, tilt and torque stay\n"
+                    "within their limits for all time? A quadratic certificate on the 8 flat error states, checked\n"
+                    "exactly, its union with the volume/ball sets, and a falsified outer estimate (docs/envelope.md).\n"
+                    "Defaults: the paper's vehicle and gains (88); limits 2.65-35.3 N thrust, 30 deg tilt,\n"
+                    "4 N m torque.",
+        epilog="example:\n  pvtol-sym envelope --tilt-max 20 --torque-max 2 --json --out envelope/")
     _limit_options(e)
     e.add_argument("--tubes", action="store_true",
                    help="also certify tubes along the circle, figure-eight and transition references")
     add_params(e)
     commands["envelope"] = lambda a: _cmd_envelope(a, params_from_args)
-    d = sub.add_parser("design", help="gains whose certified envelope is largest (vs the given gains)")
+    d = sub.add_parser(
+        "design", help="gains whose certified envelope is largest (vs the given gains)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Choose K_tra and K_alt to make the certified envelope largest under the same limits, with the\n"
+                    "slowest closed-loop pole at least as fast as a bound; the designed gains' envelope is\n"
+                    "re-certified exactly and compared with the given gains' (volume and inscribed ball).\n"
+                    "Defaults: the limits of `envelope`; pole bound that of the paper's gains (88), 0.2597 1/s.",
+        epilog="example:\n  pvtol-sym design --out design/ --json && pvtol-sym codegen --gains-from design/gains.json")
     _limit_options(d)
     d.add_argument("--plot", default=None, metavar="PNG", help="also draw envelope slices (physical units)")
     d.add_argument("--plot-grid", type=int, default=41, metavar="N", help="grid points per slice axis (default 41)")

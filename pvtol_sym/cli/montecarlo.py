@@ -354,8 +354,14 @@ def register(
 ) -> None:
     """Add ``montecarlo`` to ``sub`` (main's sub-parsers) and its handler to ``commands``."""
     add_params, params_from_args = vehicle if vehicle is not None else (None, None)
-    mc = sub.add_parser("montecarlo",
-                        help="Monte Carlo robustness study (mass/inertia error, limits, sampling) on dask")
+    mc = sub.add_parser(
+        "montecarlo", help="Monte Carlo robustness study (mass/inertia error, limits, sampling) on dask",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="N closed-loop runs of the mismatched loop (plant mass/inertia, saturation, sampled control,\n"
+                    "noise, wind) in independent chunks on dask.distributed, written as Parquet as they finish;\n"
+                    "failure probabilities with exact Clopper-Pearson bounds; resumable (docs/robustness.md).\n"
+                    "Defaults: 1000 runs, seed 0, a local cluster with one worker per core, the paper's vehicle.",
+        epilog="example:\n  pvtol-sym montecarlo --runs 20000 --mass-error 0.3 --control-rate 2,10,100 --out study/")
     mc.add_argument("--runs", default="1000", metavar="N", help="number of runs (default %(default)s)")
     mc.add_argument("--seed", default="0", metavar="S", help="study seed (default %(default)s)")
     mc.add_argument("--workers", default=None, metavar="K", help="local cluster size (default: one per core)")
