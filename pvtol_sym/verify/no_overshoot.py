@@ -89,6 +89,11 @@ def _tail_p(a: np.ndarray, w_tau: np.ndarray) -> np.ndarray | None:
     return np.asarray(pv.value)
 
 
+#: Largest Taylor degree tried: Sturm sequences of the squared norm (degree 2n, rational) grow steeply in cost
+#: beyond it (degree 40 took minutes); a vehicle that needs more is reported as not proved, with this bound.
+MAX_TAYLOR_DEGREE = 30
+
+
 def prove_no_overshoot(p: Params, taus: tuple[float, ...] = (0.25, 0.5, 1.0, 1.5, 2.0)) -> NoOvershootProof:
     """Try to prove ``sup_{t >= 0} ||exp(A^T t) c|| = ||c|| = 1`` exactly for the altitude gains of ``p``.
 
@@ -116,10 +121,10 @@ def prove_no_overshoot(p: Params, taus: tuple[float, ...] = (0.25, 0.5, 1.0, 1.5
             powx *= x
             if n >= 4 and powx * x / (fact * (n + 1)) * ex < Fraction(1, 10**6):
                 break
-            if n > 80:
+            if n > MAX_TAYLOR_DEGREE:
                 break
-        if n > 80:
-            why = f"tau = {tau_f:g}: Taylor degree above 80"
+        if n > MAX_TAYLOR_DEGREE:
+            why = f"tau = {tau_f:g}: Taylor degree above {MAX_TAYLOR_DEGREE} (the Sturm count's cost bound)"
             continue
         beta = _round_up(norm_f ** (n + 1) * ex / math.factorial(n + 1))  # a short rational keeps Sturm cheap
         rho = beta * tau ** (n + 1)
