@@ -15,6 +15,8 @@ Conventions (see ``docs/conventions.md``):
 
 from __future__ import annotations
 
+from typing import TypeVar
+
 import numpy as np
 import numpy.typing as npt
 
@@ -26,6 +28,7 @@ __all__ = [
     "STATE_NAMES",
     "control",
     "dynamics",
+    "flat_entries",
     "flat_state",
     "flat_state_inverse",
     "hover_reference",
@@ -34,6 +37,7 @@ __all__ = [
 ]
 
 Array = npt.NDArray[np.float64]
+F = TypeVar("F", float, Array)
 
 STATE_NAMES = ("x", "x'", "z", "z'", "theta", "theta'", "u", "u'")
 FLAT_NAMES = ("x", "z", "x'", "z'", "x''", "z''", "x'''", "z'''")
@@ -61,20 +65,27 @@ def flat_state(p: Params, s: npt.ArrayLike) -> Array:
     """The map T of eq (24), corrected: ``x'' = -u sin(theta)/m`` and ``x''' = (...)/m``."""
     s = np.asarray(s, dtype=float)
     x, dx, z, dz, th, dth, u, du = np.moveaxis(s, -1, 0)
-    sn, cs = np.sin(th), np.cos(th)
-    return np.stack(
-        [
-            x,
-            z,
-            dx,
-            dz,
-            -u * sn / p.m,
-            u * cs / p.m - p.g,
-            (-du * sn - u * dth * cs) / p.m,
-            (du * cs - u * dth * sn) / p.m,
-        ],
-        axis=-1,
-    )
+    entries = flat_entries(p, x, dx, z, dz, np.sin(th), np.cos(th), dth, u, du)
+    # One state (the integrators' right-hand sides): np.array of 8 scalars is ~5x cheaper than np.stack.
+    return np.array(entries) if s.ndim == 1 else np.stack(entries, axis=-1)
+
+
+def flat_entries(p: Params, x: F, dx: F, z: F, dz: F, sn: F, cs: F, dth: F, u: F, du: F) -> list[F]:
+    """The eight entries of :func:`flat_state` from the state's components and ``sin, cos`` of theta.
+
+    Plain floats or arrays alike: the one place of T's formulas, for the printed laws of
+    :mod:`pvtol_sym.dynamics.laws` (which fly one state in Python floats) as well as :func:`flat_state`.
+    """
+    return [
+        x,
+        z,
+        dx,
+        dz,
+        -u * sn / p.m,
+        u * cs / p.m - p.g,
+        (-du * sn - u * dth * cs) / p.m,
+        (du * cs - u * dth * sn) / p.m,
+    ]
 
 
 def flat_state_inverse(p: Params, xi: npt.ArrayLike) -> Array:

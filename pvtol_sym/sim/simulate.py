@@ -22,9 +22,10 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from pvtol_sym.core.errors import InputError, SolverError
+from pvtol_sym.core.limits import ActuatorLimits
 from pvtol_sym.core.params import Params, channel_matrix
 from pvtol_sym.dynamics import numeric
-from pvtol_sym.sim.plant import Plant, control_law, limit_violation, noise_normals, plant_rhs
+from pvtol_sym.sim.plant import Plant, control_law, control_law_trig, limit_violation, noise_normals, plant_rhs
 
 __all__ = [
     "ATOL",
@@ -276,17 +277,23 @@ def simulate(
             raise InputError("a plant model flies the corrected law only; drop control= or plant=")
         return _simulate_plant(p, plant, s0, ref, t_final, dt, feedforward, eps, rtol, atol)
     evals = [0]
+    unlimited = ActuatorLimits()
 
     def law(s: Array, r: Array) -> Array:
-        if control is not None:
-            return np.asarray(control(p, s, r), dtype=float)
-        return numeric.control(p, s, r, feedforward)
+        assert control is not None
+        return np.asarray(control(p, s, r), dtype=float)
 
     def rhs(t: float, s: Array) -> Array:
         evals[0] += 1
         if evals[0] > MAX_RHS_EVALS:
             raise _TooLong(t)
-        return numeric.dynamics(p, s, law(s, ref(t)))
+        # The fused formulas of the plant model (no limits, no wind): ~7x cheaper per evaluation than
+        # numeric.dynamics(numeric.control(...)), which stays the reference they are tested against.
+        if control is not None:
+            ddu, tau = law(s, ref(t))
+            return plant_rhs(p.g, p.m, p.J, unlimited, (0.0, 0.0), s, ddu, tau)
+        ddu, tau, sn, cs = control_law_trig(p, s, ref(t), feedforward)
+        return plant_rhs(p.g, p.m, p.J, unlimited, (0.0, 0.0), s, ddu, tau, (sn, cs))
 
     # Signed, not abs(u) - eps: a step that carries u from +0.1 to -0.1 leaves |u| - eps positive at both
     # ends, so the solver's sign-change test would miss the crossing.

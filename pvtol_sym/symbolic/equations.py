@@ -88,18 +88,18 @@ def equal(a: sp.Expr | sp.MatrixBase, b: sp.Expr | sp.MatrixBase) -> tuple[bool,
         return False, f"shapes differ: {a.shape} vs {b.shape}"
     diff = sp.Matrix(a) - sp.Matrix(b) if isinstance(a, sp.MatrixBase) else sp.sympify(a) - sp.sympify(b)
     syms = diff.free_symbols
+    items = list(diff) if isinstance(diff, sp.MatrixBase) else [diff]
+    # evalf with subs= evaluates at the exact rational point with mpmath's precision tracking (it raises the
+    # working precision where terms cancel), without building the exact substituted expression first.
     for seed in range(3):
-        val = diff.subs(_sample_values(syms, seed))
-        vals = list(val) if isinstance(val, sp.MatrixBase) else [val]
-        for v in vals:
-            if abs(sp.N(v, 40)) > 1e-20:
-                return False, "differs at an exact sample point (|difference| > 1e-20 at 40 digits)"
+        point = _sample_values(syms, seed)
+        if any(abs(sp.N(v, 40, subs=point)) > 1e-20 for v in items):
+            return False, "differs at an exact sample point (|difference| > 1e-20 at 40 digits)"
     if is_zero(diff):
         return True, "symbolic: difference reduces to 0"
     for seed in range(3, 12):
-        val = diff.subs(_sample_values(syms, seed))
-        vals = list(val) if isinstance(val, sp.MatrixBase) else [val]
-        if any(abs(sp.N(v, 60)) > 1e-40 for v in vals):
+        point = _sample_values(syms, seed)
+        if any(abs(sp.N(v, 60, subs=point)) > 1e-40 for v in items):
             return False, "differs at an exact sample point (60 digits)"
     return True, "numeric: difference below 1e-40 at 12 exact sample points (60 digits)"
 
@@ -208,12 +208,19 @@ def _meaning(expr: sp.Expr | sp.MatrixBase, reading: str, closed_by: sp.MatrixBa
              law: sp.MatrixBase | None = None) -> sp.Expr:
     q = derived_quantities(reading)
     subs = {FLAT_SYMBOLS[n]: q[n] for n in _FLAT_NAMES}
-    out = expr.subs(subs, simultaneous=True).subs(th2, tau / J)
+    out = _replace(_replace(expr, subs), {th2: tau / J})
     if closed_by is not None:
-        out = out.subs({u2: closed_by[0], tau: closed_by[1]}, simultaneous=True)
+        out = _replace(out, {u2: closed_by[0], tau: closed_by[1]})
     if law is not None:
-        out = out.subs(dict(zip(LINEAR_INPUTS, law, strict=True)), simultaneous=True)
+        out = _replace(out, dict(zip(LINEAR_INPUTS, law, strict=True)))
     return out
+
+
+def _replace(expr: object, mapping: dict[sp.Symbol, sp.Expr]) -> sp.Expr | sp.MatrixBase:
+    """Put expressions in for symbols, all at once: ``xreplace``, the structural form of
+    ``subs(..., simultaneous=True)`` for symbol keys (same result, ~5x faster on the derived expressions)."""
+    e = expr if isinstance(expr, sp.MatrixBase | sp.Basic) else sp.sympify(expr)
+    return e.xreplace(mapping) if mapping else e
 
 
 @dataclass(frozen=True)
@@ -252,13 +259,7 @@ def _holds(
     printed), with or without its assumptions?"""
     linear = eq.context == "linear"
     q = derived_quantities(reading, linear)
-    defined: dict[str, object] = {}
-    base = _namespace(reading, {}, linear)
-    for name, text in printed_defs.items():
-        if name == "T" or name in derived_names:
-            continue  # T(...) is used as a function of the desired motion; its entries are checked in eq24
-        defined[name] = _parse(text, base)
-        base[name] = defined[name]
+    defined = dict(_parsed_definitions(reading, linear, derived_names, tuple(printed_defs.items())))
     ns = _namespace(reading, defined, linear)
     closed_by = None
     if eq.context == "closed":
@@ -270,7 +271,7 @@ def _holds(
     if eq.law:
         law = sp.Matrix([_meaning(sp.sympify(_parse(t, ns)), reading, None) for t in eq.law])
     if eq.kind == "identity":
-        members = [_meaning(_parse(s, ns), reading, closed_by, law).subs(at).subs(subs) for s in eq.sides]
+        members = [_replace(_replace(_meaning(_parse(s, ns), reading, closed_by, law), at), subs) for s in eq.sides]
         first = members[0]
         diffs = []
         methods = set()
@@ -288,9 +289,9 @@ def _holds(
                     break
         return not diffs, "; ".join(sorted(methods)), diffs
     assert eq.printed is not None and eq.derived is not None
-    printed = _meaning(_parse(eq.printed, ns), reading, closed_by, law).subs(at).subs(subs)
+    printed = _replace(_replace(_meaning(_parse(eq.printed, ns), reading, closed_by, law), at), subs)
     derived = _derived_value(eq.derived, reading, defined, linear)
-    derived = _meaning(derived, reading, closed_by, law).subs(at).subs(subs)
+    derived = _replace(_replace(_meaning(derived, reading, closed_by, law), at), subs)
     ok, method = equal(printed, derived)
     diffs = []
     if not ok and isinstance(printed, sp.MatrixBase) and isinstance(derived, sp.MatrixBase):
@@ -303,6 +304,21 @@ def _holds(
     elif not ok:
         diffs.append(method + _difference_text(printed, derived))
     return ok, method, diffs
+
+
+@cache
+def _parsed_definitions(reading: str, linear: bool, derived_names: tuple[str, ...],
+                        printed_defs: tuple[tuple[str, str], ...]) -> dict[str, object]:
+    """The printed definitions parsed in order, each seeing the ones before it (shared by every equation that
+    uses the same definitions: parsing them is most of the cost of a comparison otherwise)."""
+    defined: dict[str, object] = {}
+    base = _namespace(reading, {}, linear)
+    for name, text in printed_defs:
+        if name == "T" or name in derived_names:
+            continue  # T(...) is used as a function of the desired motion; its entries are checked in eq24
+        defined[name] = _parse(text, base)
+        base[name] = defined[name]
+    return defined
 
 
 def _difference_text(printed: object, derived: object, limit: int = 160) -> str:
@@ -372,7 +388,7 @@ def _derived_latex(eq: PrintedEquation, reading: str) -> str:
     closed_by = q["feedback"] if eq.context == "closed" else None
     law = sp.Matrix([_meaning(sp.sympify(_parse(t, ns)), reading, None) for t in eq.law]) if eq.law else None
     first = _parse(eq.sides[0], ns)
-    value = _meaning(first, reading, closed_by, law).subs(_assumptions(eq.at)).subs(_assumptions(eq.assume))
+    value = _replace(_replace(_meaning(first, reading, closed_by, law), _assumptions(eq.at)), _assumptions(eq.assume))
     if isinstance(value, sp.MatrixBase):
         value = sp.Matrix(value.shape[0], value.shape[1], [sp.factor_terms(sp.trigsimp(e)) for e in value])
     else:
@@ -395,10 +411,17 @@ def compare_equation(eq: PrintedEquation, printed_defs: dict[str, str] | None = 
     # Fewest changes first: as printed, then one name at a time with its derived value, then all of them.
     refs_modes: list[tuple[str, ...]] = [()] + [(n,) for n in used] + ([tuple(used)] if len(used) > 1 else [])
     assume_modes = [False, True] if eq.assume else [False]
-    as_printed = tuple(r for r in READINGS if _holds(eq, r, (), False, printed_defs)[0])
+    memo: dict[tuple[str, tuple[str, ...], bool], tuple[bool, str, list[str]]] = {}
+
+    def holds(reading: str, refs: tuple[str, ...], assume: bool) -> tuple[bool, str, list[str]]:
+        if (reading, refs, assume) not in memo:  # each combination is asked for up to three times below
+            memo[reading, refs, assume] = _holds(eq, reading, refs, assume, printed_defs)
+        return memo[reading, refs, assume]
+
+    as_printed = tuple(r for r in READINGS if holds(r, (), False)[0])
     first_failure: list[str] = []
     for assume, refs, reading in product(assume_modes, refs_modes, READINGS):
-        ok, method, diffs = _holds(eq, reading, refs, assume, printed_defs)
+        ok, method, diffs = holds(reading, refs, assume)
         if not first_failure and not ok:
             first_failure = diffs
         if not ok:
@@ -416,12 +439,12 @@ def compare_equation(eq: PrintedEquation, printed_defs: dict[str, str] | None = 
         if first_failure:
             text += ". As printed: " + "; ".join(first_failure)
         if reading != "flat" and (refs or assume):
-            _, _, in_reading = _holds(eq, reading, (), False, printed_defs)
+            _, _, in_reading = holds(reading, (), False)
             if in_reading and in_reading != first_failure:
                 text += f". In the {reading} reading, as printed: " + "; ".join(in_reading)
         return Comparison(eq, "conditional", _derived_latex(eq, reading), text, as_printed)
     other = ""
-    _, _, diffs_shift = _holds(eq, "shifted", refs_modes[-1], assume_modes[-1], printed_defs)
+    _, _, diffs_shift = holds("shifted", refs_modes[-1], assume_modes[-1])
     if diffs_shift and diffs_shift != first_failure:
         other = " In the shifted reading (xi_6 = z'' + g): " + "; ".join(diffs_shift) + "."
     return Comparison(

@@ -8,7 +8,9 @@ radius is exactly ``g``, which floating point cannot tell from "slightly below g
    ``N`` (exact rational coefficients) and ``||r(t)|| <= beta t^(N+1)``, ``beta = ||A||_F^(N+1) e^(||A||_F tau)/(N+1)!``
    (a rational upper bound). Then ``h(t) <= 1`` on ``[0, tau]`` follows from
    ``G(t) = ((1 - beta t^(N+1))^2 - ||p_N(t)||^2) / t^2 > 0`` there (``1 - beta t^(N+1) >= 0`` checked too):
-   a rational polynomial whose positivity is decided exactly by counting its real roots in ``[0, tau]`` (Sturm).
+   a rational polynomial whose positivity on ``[0, tau]`` is decided exactly: bisection until Descartes' rule of
+   signs excludes a root from every piece, with the value checked at every end point (rational arithmetic).
+   (A Sturm sequence decides the same, but its rational remainders grow so fast that degree 50 took minutes.)
 2. **Tail, t >= tau**: a rational ``P`` with ``P - I > 0`` and ``-(A P + P A^T) > 0`` (exact LDL^T), so
    ``||w(t)||^2 <= w(t)^T P w(t) <= w(tau)^T P w(tau)``, and ``w(tau)^T P w(tau) <= 1`` is checked exactly on the
    enclosure ``p_N(tau) +- beta tau^(N+1)`` (``sqrt(p^T P p) + sqrt(trace P) rho <= 1``).
@@ -19,12 +21,12 @@ result says so and the verdict stays undecided.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
-import sympy as sp
 
 from pvtol_sym.core import exact
 from pvtol_sym.core.params import Params
@@ -89,9 +91,85 @@ def _tail_p(a: np.ndarray, w_tau: np.ndarray) -> np.ndarray | None:
     return np.asarray(pv.value)
 
 
-#: Largest Taylor degree tried: Sturm sequences of the squared norm (degree 2n, rational) grow steeply in cost
-#: beyond it (degree 40 took minutes); a vehicle that needs more is reported as not proved, with this bound.
-MAX_TAYLOR_DEGREE = 30
+def _taylor_shift(c: list[Fraction], s: Fraction) -> list[Fraction]:
+    """Coefficients (lowest degree first) of ``c(x + s)``."""
+    c = list(c)
+    for i in range(len(c) - 1):
+        for j in range(len(c) - 2, i - 1, -1):
+            c[j] += s * c[j + 1]
+    return c
+
+
+def _sign_changes(c: list[Fraction]) -> int:
+    signs = [v > 0 for v in c if v != 0]
+    return sum(1 for u, w in itertools.pairwise(signs) if u != w)
+
+
+def _no_root_inside(c: list[Fraction], a: Fraction, b: Fraction) -> bool:
+    """True if Descartes' rule of signs shows that ``c`` has no root in the open interval ``(a, b)``.
+
+    ``r(y) = c(a + (b - a) y)`` has a root in ``(0, 1)`` exactly when ``(1 + x)^d r(1/(1 + x))`` has one in
+    ``(0, inf)``, and the number of positive roots is at most the number of sign changes of the coefficients.
+    """
+    shifted = _taylor_shift(c, a)
+    width, scale = b - a, Fraction(1)
+    for k in range(len(shifted)):
+        shifted[k] *= scale
+        scale *= width
+    return _sign_changes(_taylor_shift(shifted[::-1], Fraction(1))) == 0
+
+
+#: Most subintervals the positivity proof may visit (a polynomial that is positive on [0, tau] with any margin
+#: needs few; one with a root there is refuted at a midpoint long before this).
+MAX_SUBINTERVALS = 4096
+
+
+def positive_on(c: list[Fraction], a: Fraction, b: Fraction) -> tuple[bool | None, int]:
+    """Decide exactly whether the polynomial ``c`` (rational coefficients, lowest degree first) is > 0 on
+    ``[a, b]``: bisect until Descartes' rule of signs excludes a root from each piece, checking the value at
+    every end point. Returns ``(True | False | None, pieces visited)``; None when :data:`MAX_SUBINTERVALS` ran out.
+    """
+
+    def value(x: Fraction) -> Fraction:
+        acc = Fraction(0)
+        for v in reversed(c):
+            acc = acc * x + v
+        return acc
+
+    if value(a) <= 0 or value(b) <= 0:
+        return False, 0
+    stack, visited = [(a, b)], 0
+    while stack:
+        lo, hi = stack.pop()
+        visited += 1
+        if visited > MAX_SUBINTERVALS:
+            return None, visited
+        if _no_root_inside(c, lo, hi):
+            continue
+        mid = (lo + hi) / 2
+        if value(mid) <= 0:
+            return False, visited
+        stack += [(mid, hi), (lo, mid)]
+    return True, visited
+
+
+def _poly_mul(p: list[Fraction], q: list[Fraction]) -> list[Fraction]:
+    out = [Fraction(0)] * (len(p) + len(q) - 1)
+    for i, pi in enumerate(p):
+        if pi:
+            for j, qj in enumerate(q):
+                out[i + j] += pi * qj
+    return out
+
+
+def _poly_sub(p: list[Fraction], q: list[Fraction]) -> list[Fraction]:
+    n = max(len(p), len(q))
+    return [(p[i] if i < len(p) else 0) - (q[i] if i < len(q) else 0) for i in range(n)]  # type: ignore[misc]
+
+
+#: Largest Taylor degree tried (G has degree 2n): a vehicle that needs more is reported as not proved, naming this
+#: bound. Degree 80 costs well under a second with the Descartes test; the bound keeps the exact rationals small.
+MAX_TAYLOR_DEGREE = 60
 
 
 def prove_no_overshoot(p: Params, taus: tuple[float, ...] = (0.25, 0.5, 1.0, 1.5, 2.0)) -> NoOvershootProof:
@@ -100,13 +178,12 @@ def prove_no_overshoot(p: Params, taus: tuple[float, ...] = (0.25, 0.5, 1.0, 1.5
     Returns
     -------
     NoOvershootProof
-        ``verified`` True only when the start (Taylor + Sturm) and the tail (Lyapunov P) checks passed exactly.
+        ``verified`` True only when the start (Taylor + Descartes) and the tail (Lyapunov P) checks passed exactly.
     """
     a = _a_exact(p)
     at = exact.mat_transpose(a)
     c = [Fraction(0), Fraction(0), Fraction(-1), Fraction(0)]
     norm_f = _round_up(_sqrt_up(sum((v * v for row in a for v in row), Fraction(0))), 6)
-    t = sp.Symbol("t", real=True)
     a_num = np.array([[float(v) for v in row] for row in a])
     why = "no tau tried"
     for tau_f in taus:
@@ -124,28 +201,30 @@ def prove_no_overshoot(p: Params, taus: tuple[float, ...] = (0.25, 0.5, 1.0, 1.5
             if n > MAX_TAYLOR_DEGREE:
                 break
         if n > MAX_TAYLOR_DEGREE:
-            why = f"tau = {tau_f:g}: Taylor degree above {MAX_TAYLOR_DEGREE} (the Sturm count's cost bound)"
+            why = f"tau = {tau_f:g}: Taylor degree above MAX_TAYLOR_DEGREE = {MAX_TAYLOR_DEGREE}"
             continue
-        beta = _round_up(norm_f ** (n + 1) * ex / math.factorial(n + 1))  # a short rational keeps Sturm cheap
+        beta = _round_up(norm_f ** (n + 1) * ex / math.factorial(n + 1))  # short: cheap exact arithmetic
         rho = beta * tau ** (n + 1)
         # Taylor coefficients (A^T)^k c / k!
         coeffs, v = [], list(c)
         for k in range(n + 1):
             coeffs.append([vi / math.factorial(k) for vi in v])
             v = [sum((at[i][j] * v[j] for j in range(4)), Fraction(0)) for i in range(4)]
-        comp = [sp.Poly([coeffs[k][i] for k in range(n, -1, -1)], t, domain="QQ") for i in range(4)]
-        norm2 = sum((ci * ci for ci in comp), sp.Poly(0, t, domain="QQ"))
-        bound = sp.Poly(1, t, domain="QQ") - sp.Poly(sp.Rational(beta.numerator, beta.denominator) * t ** (n + 1),
-                                                     t, domain="QQ")
-        f = bound * bound - norm2
+        comp = [[coeffs[k][i] for k in range(n + 1)] for i in range(4)]  # lowest degree first
+        f = _poly_mul(_poly_sub([Fraction(1)], [Fraction(0)] * (n + 1) + [beta]),
+                      _poly_sub([Fraction(1)], [Fraction(0)] * (n + 1) + [beta]))
+        for ci in comp:
+            f = _poly_sub(f, _poly_mul(ci, ci))
         # F(0) = F'(0) = 0 (h(0) = 1 and h'(0) = 0 because c^T A^T c = 0); divide by t^2
-        q, r = sp.div(f, sp.Poly(t**2, t, domain="QQ"))
-        q = sp.Poly(q.clear_denoms()[1], t, domain="ZZ")  # same roots and signs, integer coefficients
-        if not r.is_zero:
+        if f[0] != 0 or f[1] != 0:
             why = f"tau = {tau_f:g}: the output gain's derivative at t = 0 is not 0"
             continue
-        tq = sp.Rational(tau.numerator, tau.denominator)
-        if q.eval(0) <= 0 or q.eval(tq) <= 0 or q.count_roots(0, tq) != 0 or 1 - beta * tau ** (n + 1) < 0:
+        positive, pieces = positive_on(f[2:], Fraction(0), tau)
+        if positive is None:
+            why = (f"tau = {tau_f:g}: the start [0, tau] is not decided within {MAX_SUBINTERVALS} subintervals "
+                   f"(G may touch 0 there)")
+            continue
+        if not positive or 1 - beta * tau ** (n + 1) < 0:
             why = f"tau = {tau_f:g}: the start [0, tau] is not proved (h may exceed 1 there, or degree too low)"
             continue
         w_tau = [sum((coeffs[k][i] * tau**k for k in range(n + 1)), Fraction(0)) for i in range(4)]
@@ -169,8 +248,9 @@ def prove_no_overshoot(p: Params, taus: tuple[float, ...] = (0.25, 0.5, 1.0, 1.5
         return NoOvershootProof(
             True, tau_f, n,
             f"exact proof that sup_t ||exp(A^T t) c|| = ||c|| (peak at t = 0): on [0, {tau_f:g}] s a degree-{n} "
-            f"Taylor polynomial with remainder <= {float(beta):.3g} t^{n + 1} and a Sturm count (no root of the "
-            f"rational polynomial G in [0, tau]); for t >= {tau_f:g} s a rational P >= I with A P + P A^T < 0 "
+            f"Taylor polynomial with remainder <= {float(beta):.3g} t^{n + 1} and Descartes' rule of signs on "
+            f"{pieces} subinterval(s) (the rational polynomial G has no root in [0, tau]); for t >= {tau_f:g} s a "
+            f"rational P >= I with A P + P A^T < 0 "
             f"(exact LDL^T) and w(tau)^T P w(tau) <= {float(lhs):.6g}^2 <= 1 on the enclosure of w(tau) "
             f"(pvtol_sym.verify.no_overshoot)",
         )

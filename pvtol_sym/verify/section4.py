@@ -7,7 +7,6 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy.signal import find_peaks
 
 from pvtol_sym.core.params import Params
 from pvtol_sym.dynamics import numeric
@@ -37,10 +36,19 @@ SMALL_ANGLE = 0.2447
 
 
 def _extrema(v: Array) -> Array:
-    """Values of the interior local extrema of ``v`` (maxima of v and of -v), largest magnitude first."""
-    idx = np.concatenate([find_peaks(v)[0], find_peaks(-v)[0]])
-    vals = np.abs(v[idx])
-    return np.sort(vals)[::-1]
+    """Values of the interior local extrema of ``v`` (maxima of v and of -v), largest magnitude first.
+
+    A flat run of equal samples counts once, and only if both its neighbours are on the same side, as in
+    ``scipy.signal.find_peaks`` (whose import alone costs ~1 s of every ``verify``; tested equal).
+    """
+    v = np.asarray(v, dtype=float)
+    keep = np.concatenate([[True], v[1:] != v[:-1]]) if v.size else np.zeros(0, dtype=bool)
+    w = v[keep]  # one sample per run of equal values
+    if w.size < 3:
+        return np.zeros(0)
+    mid, left, right = w[1:-1], w[:-2], w[2:]
+    is_ext = ((mid > left) & (mid > right)) | ((mid < left) & (mid < right))
+    return np.sort(np.abs(mid[is_ext]))[::-1]
 
 
 def _spikes(v: Array, rel: float) -> tuple[int, float]:
