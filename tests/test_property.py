@@ -176,11 +176,8 @@ def test_any_vehicle_any_gains(
     from pvtol_sym.symbolic.paper import printed_equations
     from pvtol_sym.verify.region_claims import region_claims
 
-    if lim.radius_lower <= p.g <= lim.radius_upper and not FULL_REGION:
-        # The radius g sits on the exact limit: Theorem 3 then needs the exact no-overshoot proof
-        # (pvtol_sym.verify.no_overshoot), minutes of Sturm sequences per vehicle; tests/test_claims.py and
-        # tests/test_equations_complete.py prove it for two vehicles, the long mode for every example.
-        return
+    # Every example, also where the radius g sits on the exact limit (the exact no-overshoot proof of
+    # pvtol_sym.verify.no_overshoot decides it in about a second).
     eqs = {e.id: e for e in printed_equations()}
     thm3 = next(cl for cl in region_claims(p, eqs["eq76"], eqs["eq82"]) if cl.id == "thm3")
     assert thm3.status in ("confirmed", "refuted", "unverified")

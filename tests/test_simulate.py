@@ -313,3 +313,18 @@ def test_cli_scenario_choices_match_trajectories() -> None:
     from pvtol_sym.sim.trajectories import SCENARIOS
 
     assert tuple(SCENARIOS) == SIM_SCENARIOS
+
+
+def test_section4_extrema_match_scipy_find_peaks() -> None:
+    """verify.section4 counts extrema without importing scipy.signal (1 s of every verify): same values as
+    find_peaks on v and -v, plateaus and short inputs included."""
+    from scipy.signal import find_peaks
+
+    from pvtol_sym.verify.section4 import _extrema
+
+    rng = np.random.default_rng(0)
+    for trial in range(2000):
+        n = int(rng.integers(0, 14))
+        v = rng.integers(-3, 4, size=n).astype(float) if trial % 2 else rng.normal(size=n)
+        idx = np.concatenate([find_peaks(v)[0], find_peaks(-v)[0]])
+        assert np.array_equal(np.sort(np.abs(v[idx]))[::-1], _extrema(v)), v
