@@ -100,3 +100,31 @@ def test_off_disables_the_disk(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) 
     assert sc.cache_dir() is None
     assert sc.cached("t:off", lambda: 5) == 5
     sc.clear_memory()
+
+
+def test_prefetch_computes_missing_entries_in_workers(cache_in: Path) -> None:
+    """A cold cache is filled by forked workers (closures need no pickling); cached entries are not recomputed,
+    and the values are the ones the serial path computes."""
+    import os
+
+    sc.cached("t:have", lambda: "old")
+    pid = os.getpid()
+    tasks = {"t:have": lambda: "new", "t:a": lambda: [os.getpid() != pid, 1], "t:b": lambda: {"x": 2.5}}
+    assert sc.prefetch(tasks, jobs=2) == 2
+    sc.clear_memory()  # what was stored is on disk
+    assert sc.cached("t:have", lambda: "x") == "old"
+    assert sc.cached("t:a", lambda: "x") == [True, 1]  # computed in another process
+    assert sc.cached("t:b", lambda: "x") == {"x": 2.5}
+    assert sc.prefetch(tasks, jobs=2) == 0
+    assert sc.prefetch({"t:c": lambda: 1, "t:d": lambda: 2}, jobs=1) == 0  # serial: left to cached()
+
+
+def test_prefetched_comparisons_equal_serial_ones(cache_in: Path) -> None:
+    from pvtol_sym.symbolic.paper import printed_equations
+    from pvtol_sym.verify.claims import _comparison_value
+
+    eqs = [e for e in printed_equations() if e.id in ("eq19", "eq24", "eq43")]
+    tasks = {f"compare:{e.id}": (lambda e=e: _comparison_value(e)) for e in eqs}
+    assert sc.prefetch(tasks, jobs=2) == 3
+    for e in eqs:
+        assert sc.cached(f"compare:{e.id}", lambda: None) == _comparison_value(e)

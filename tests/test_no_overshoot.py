@@ -46,7 +46,7 @@ def test_positivity_agrees_with_sympy_root_counting() -> None:
 def test_a_double_root_is_never_called_positive() -> None:
     """(t - 1/2)^2 >= 0 touches 0 inside [0, 1]: not positive; the search either finds the zero or gives up."""
     got, pieces = positive_on(_fractions(sp.Poly((T - sp.Rational(1, 2)) ** 2, T)), Fraction(0), Fraction(1))
-    assert got is False or got is None
+    assert got is False and pieces == 1  # the zero is the first midpoint
     got, _ = positive_on(_fractions(sp.Poly((T - sp.Rational(1, 3)) ** 2, T)), Fraction(0), Fraction(1))
     assert got is not True
 

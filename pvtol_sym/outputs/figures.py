@@ -253,9 +253,9 @@ def _counterexample_figures(p: Params, folder: Path) -> list[Path]:
     from pvtol_sym.verify.claims import verify_all
 
     paths = []
-    for c in verify_all(p):  # cached: the claims stage computed them already
+    for c in verify_all(p, ids=list(COUNTEREXAMPLE_FIGURES)):  # only these (the stage runs in its own process)
         cx = c.counterexample
-        if not cx or c.id not in COUNTEREXAMPLE_FIGURES:
+        if not cx:
             continue
         res = replay_counterexample(p, cx).run
         paths.append(plot_counterexample(p, {"id": c.id, **cx}, res, folder / f"counterexample_{c.id}.png"))

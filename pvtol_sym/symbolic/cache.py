@@ -21,7 +21,7 @@ import hashlib
 import json
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from functools import cache
 from importlib.resources import files
 from pathlib import Path
@@ -31,7 +31,7 @@ import sympy as sp
 
 from pvtol_sym.core.io import atomic_write_text
 
-__all__ = ["FORMAT", "cache_dir", "cache_key", "cache_path", "cached", "clear_memory"]
+__all__ = ["FORMAT", "cache_dir", "cache_key", "cache_path", "cached", "clear_memory", "prefetch"]
 
 #: Bumped when the layout of the cache file changes.
 FORMAT = 1
@@ -133,6 +133,46 @@ def cached(name: str, compute: Callable[[], Any], modules: tuple[str, ...] = ())
     json.dumps(value, allow_nan=False)  # fail here, not in a later read, on a value JSON cannot hold
     store.put(name, value)
     return value
+
+
+#: The computations a forked :func:`prefetch` worker runs (set just before the fork, so nothing is pickled).
+_FORKED: list[Callable[[], Any]] = []
+
+
+def _run_forked(i: int) -> Any:
+    value = _FORKED[i]()
+    json.dumps(value, allow_nan=False)
+    return value
+
+
+def prefetch(tasks: Mapping[str, Callable[[], Any]], modules: tuple[str, ...] = (), jobs: int = 2,
+             prepare: Callable[[], None] | None = None) -> int:
+    """Compute the entries of ``tasks`` that the cache does not hold yet in ``jobs`` forked processes.
+
+    For a cold cache: the comparisons are independent, so two cores halve their cost. The workers are forked
+    (they inherit the derivation and SymPy's caches, and the callables need not be picklable) and only
+    compute; this process stores each value as :func:`cached` would. Without ``fork`` (not Linux) or with
+    ``jobs < 2`` nothing is done here and :func:`cached` computes each entry when it is asked for. Returns the
+    number of entries computed. ``prepare`` runs here first when there is work (what every task needs, e.g.
+    the derivation, computed once instead of once per worker).
+    """
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    store = _store(cache_key(modules))
+    todo = [(name, fn) for name, fn in tasks.items() if name not in store.entries]
+    if jobs < 2 or len(todo) < 2 or "fork" not in mp.get_all_start_methods():
+        return 0
+    if prepare is not None:
+        prepare()
+    _FORKED[:] = [fn for _, fn in todo]
+    try:
+        with ProcessPoolExecutor(min(jobs, len(todo)), mp_context=mp.get_context("fork")) as pool:
+            for (name, _), value in zip(todo, pool.map(_run_forked, range(len(todo))), strict=True):
+                store.put(name, value)
+    finally:
+        _FORKED.clear()
+    return len(todo)
 
 
 def clear_memory() -> None:

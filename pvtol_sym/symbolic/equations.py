@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import random
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 from itertools import product
@@ -254,9 +255,10 @@ def _assumptions(items: tuple[str, ...]) -> dict[sp.Symbol, sp.Expr]:
 
 def _holds(
     eq: PrintedEquation, reading: str, derived_names: tuple[str, ...], assume: bool, printed_defs: dict[str, str]
-) -> tuple[bool, str, list[str]]:
+) -> tuple[bool, str, Callable[[], list[str]]]:
     """Does ``eq`` hold in this reading, with the names in ``derived_names`` taken as derived (the others as
-    printed), with or without its assumptions?"""
+    printed), with or without its assumptions? Returns ``(holds, method, explain)``; ``explain()`` gives the
+    differences as text, computed only when a verdict quotes them (most tried readings are never quoted)."""
     linear = eq.context == "linear"
     q = derived_quantities(reading, linear)
     defined = dict(_parsed_definitions(reading, linear, derived_names, tuple(printed_defs.items())))
@@ -272,38 +274,43 @@ def _holds(
         law = sp.Matrix([_meaning(sp.sympify(_parse(t, ns)), reading, None) for t in eq.law])
     if eq.kind == "identity":
         members = [_replace(_replace(_meaning(_parse(s, ns), reading, closed_by, law), at), subs) for s in eq.sides]
-        first = members[0]
-        diffs = []
-        methods = set()
-        for k, other in enumerate(members[1:], start=1):
-            ok, method = equal(first, other)
-            methods.add(method)
-            if not ok:
-                diffs.append(f"member {k + 1} `{eq.sides[k]}` is not equal to member 1 `{eq.sides[0]}`"
-                             + _difference_text(other, first))
-        if diffs and len(members) > 2:  # a chain of steps: name the first step that breaks it
-            for k in range(len(members) - 1):
-                if not equal(members[k], members[k + 1])[0]:
-                    diffs.insert(0, f"the chain first breaks at step {k + 1} -> {k + 2} (`{eq.sides[k]}` = "
-                                    f"`{eq.sides[k + 1]}`" + _difference_text(members[k + 1], members[k]) + ")")
-                    break
-        return not diffs, "; ".join(sorted(methods)), diffs
+        verdicts = [equal(members[0], other) for other in members[1:]]
+        ok = all(v for v, _ in verdicts)
+        return ok, "; ".join(sorted({m for _, m in verdicts})), cache(lambda: _chain_differences(eq, members, verdicts))
     assert eq.printed is not None and eq.derived is not None
     printed = _replace(_replace(_meaning(_parse(eq.printed, ns), reading, closed_by, law), at), subs)
     derived = _derived_value(eq.derived, reading, defined, linear)
     derived = _replace(_replace(_meaning(derived, reading, closed_by, law), at), subs)
     ok, method = equal(printed, derived)
+    return ok, method, cache(lambda: [] if ok else _value_differences(printed, derived, method))
+
+
+def _chain_differences(eq: PrintedEquation, members: list[sp.Expr | sp.MatrixBase],
+                       verdicts: list[tuple[bool, str]]) -> list[str]:
+    diffs = [f"member {k + 1} `{eq.sides[k]}` is not equal to member 1 `{eq.sides[0]}`"
+             + _difference_text(members[k], members[0])
+             for k, (ok, _) in enumerate(verdicts, start=1) if not ok]
+    if diffs and len(members) > 2:  # a chain of steps: name the first step that breaks it
+        for k in range(len(members) - 1):
+            if not equal(members[k], members[k + 1])[0]:
+                diffs.insert(0, f"the chain first breaks at step {k + 1} -> {k + 2} (`{eq.sides[k]}` = "
+                                f"`{eq.sides[k + 1]}`" + _difference_text(members[k + 1], members[k]) + ")")
+                break
+    return diffs
+
+
+def _value_differences(printed: sp.Expr | sp.MatrixBase, derived: sp.Expr | sp.MatrixBase, method: str) -> list[str]:
     diffs = []
-    if not ok and isinstance(printed, sp.MatrixBase) and isinstance(derived, sp.MatrixBase):
+    if isinstance(printed, sp.MatrixBase) and isinstance(derived, sp.MatrixBase):
         if printed.shape == derived.shape:
             flat_p, flat_d = list(printed), list(derived)
             idx = [i for i in range(len(flat_p)) if not equal(flat_p[i], flat_d[i])[0]]
             label = "entry" if derived.shape[1] == 1 or derived.shape[0] == 1 else "entry (row-major)"
             for i in idx:
                 diffs.append(f"{label} {i + 1}" + _difference_text(flat_p[i], flat_d[i]))
-    elif not ok:
+    else:
         diffs.append(method + _difference_text(printed, derived))
-    return ok, method, diffs
+    return diffs
 
 
 @cache
@@ -411,21 +418,26 @@ def compare_equation(eq: PrintedEquation, printed_defs: dict[str, str] | None = 
     # Fewest changes first: as printed, then one name at a time with its derived value, then all of them.
     refs_modes: list[tuple[str, ...]] = [()] + [(n,) for n in used] + ([tuple(used)] if len(used) > 1 else [])
     assume_modes = [False, True] if eq.assume else [False]
-    memo: dict[tuple[str, tuple[str, ...], bool], tuple[bool, str, list[str]]] = {}
+    memo: dict[tuple[str, tuple[str, ...], bool], tuple[bool, str, Callable[[], list[str]]]] = {}
 
-    def holds(reading: str, refs: tuple[str, ...], assume: bool) -> tuple[bool, str, list[str]]:
+    def holds(reading: str, refs: tuple[str, ...], assume: bool) -> tuple[bool, str, Callable[[], list[str]]]:
         if (reading, refs, assume) not in memo:  # each combination is asked for up to three times below
             memo[reading, refs, assume] = _holds(eq, reading, refs, assume, printed_defs)
         return memo[reading, refs, assume]
 
     as_printed = tuple(r for r in READINGS if holds(r, (), False)[0])
-    first_failure: list[str] = []
+    failures: list[Callable[[], list[str]]] = []
+
+    def first_failure_text() -> list[str]:
+        """The differences of the first failed mode that has any to show (as the verdict text quotes)."""
+        return next((d for d in (explain() for explain in failures) if d), [])
+
     for assume, refs, reading in product(assume_modes, refs_modes, READINGS):
-        ok, method, diffs = holds(reading, refs, assume)
-        if not first_failure and not ok:
-            first_failure = diffs
+        ok, method, explain = holds(reading, refs, assume)
         if not ok:
+            failures.append(explain)
             continue
+        first_failure = first_failure_text()
         if (reading, refs, assume) == ("flat", (), False):
             return Comparison(eq, "confirmed", _derived_latex(eq, "flat"), f"holds as printed ({method})", as_printed)
         needs = []
@@ -439,12 +451,13 @@ def compare_equation(eq: PrintedEquation, printed_defs: dict[str, str] | None = 
         if first_failure:
             text += ". As printed: " + "; ".join(first_failure)
         if reading != "flat" and (refs or assume):
-            _, _, in_reading = holds(reading, (), False)
+            in_reading = holds(reading, (), False)[2]()
             if in_reading and in_reading != first_failure:
                 text += f". In the {reading} reading, as printed: " + "; ".join(in_reading)
         return Comparison(eq, "conditional", _derived_latex(eq, reading), text, as_printed)
     other = ""
-    _, _, diffs_shift = holds("shifted", refs_modes[-1], assume_modes[-1])
+    first_failure = first_failure_text()
+    diffs_shift = holds("shifted", refs_modes[-1], assume_modes[-1])[2]()
     if diffs_shift and diffs_shift != first_failure:
         other = " In the shifted reading (xi_6 = z'' + g): " + "; ".join(diffs_shift) + "."
     return Comparison(

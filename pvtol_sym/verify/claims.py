@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from fractions import Fraction
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -25,8 +26,8 @@ from pvtol_sym.dynamics.laws import printed_law
 from pvtol_sym.sim.replay import replay_record
 from pvtol_sym.sim.simulate import SimResult, simulate
 from pvtol_sym.symbolic import cache as symbolic_cache
-from pvtol_sym.symbolic.derivation import derive, equilibrium
-from pvtol_sym.symbolic.equations import compare_equation, equal, latex, parse_printed
+from pvtol_sym.symbolic.derivation import READINGS, derive, equilibrium
+from pvtol_sym.symbolic.equations import compare_equation, derived_quantities, equal, latex, parse_printed
 from pvtol_sym.symbolic.model import GAIN_SYMBOLS, STATE, J, g, m
 from pvtol_sym.symbolic.paper import PrintedEquation, equation_number, printed_equations
 from pvtol_sym.verify import proof_steps
@@ -136,27 +137,29 @@ def _cor1(eq19: Claim) -> Claim:
     )
 
 
-def _cor2(eq24: Claim) -> Claim:
-    def compute() -> dict[str, Any]:
-        d = derive()
-        used = set().union(*(e.free_symbols for e in d.T[4:, 0]))
-        names = sorted(str(s) for s in used)
-        # T o T^-1 = id symbolically; T^-1 o T = id at exact points with theta in (-pi, pi) and u > 0.
-        back = d.T.subs(dict(zip(STATE, d.Tinv, strict=True)), simultaneous=True)
-        ok1, method1 = equal(back, d.flat_symbols)
-        rng = np.random.default_rng(7)
-        worst = 0.0
-        for _ in range(20):
-            vals = {s: sp.Rational(int(v * 1000), 1000) for s, v in zip(STATE, rng.uniform(-3, 3, 8), strict=True)}
-            vals[STATE[6]] = sp.Rational(int(rng.uniform(0.1, 40) * 1000), 1000)
-            vals.update({m: sp.Rational(9, 5), g: sp.Rational(981, 100)})
-            flat = d.T.subs(vals)
-            inv = d.Tinv.subs(dict(zip(d.flat_symbols, flat, strict=True))).subs(
-                {m: sp.Rational(9, 5), g: sp.Rational(981, 100)})
-            worst = max(worst, max(abs(float(sp.N(inv[i] - vals[STATE[i]], 40))) for i in range(8)))
-        return {"names": names, "ok1": ok1, "method1": method1, "worst": worst}
+def _cor2_symbolic() -> dict[str, Any]:
+    """T and T^-1 are inverse (symbolically one way, at exact random states the other)."""
+    d = derive()
+    used = set().union(*(e.free_symbols for e in d.T[4:, 0]))
+    names = sorted(str(s) for s in used)
+    # T o T^-1 = id symbolically; T^-1 o T = id at exact points with theta in (-pi, pi) and u > 0.
+    back = d.T.subs(dict(zip(STATE, d.Tinv, strict=True)), simultaneous=True)
+    ok1, method1 = equal(back, d.flat_symbols)
+    rng = np.random.default_rng(7)
+    worst = 0.0
+    for _ in range(20):
+        vals = {s: sp.Rational(int(v * 1000), 1000) for s, v in zip(STATE, rng.uniform(-3, 3, 8), strict=True)}
+        vals[STATE[6]] = sp.Rational(int(rng.uniform(0.1, 40) * 1000), 1000)
+        vals.update({m: sp.Rational(9, 5), g: sp.Rational(981, 100)})
+        flat = d.T.subs(vals)
+        inv = d.Tinv.subs(dict(zip(d.flat_symbols, flat, strict=True))).subs(
+            {m: sp.Rational(9, 5), g: sp.Rational(981, 100)})
+        worst = max(worst, max(abs(float(sp.N(inv[i] - vals[STATE[i]], 40))) for i in range(8)))
+    return {"names": names, "ok1": ok1, "method1": method1, "worst": worst}
 
-    r = _cached("cor2", compute)
+
+def _cor2(eq24: Claim) -> Claim:
+    r = _cached("cor2", _cor2_symbolic)
     names, ok1, method1, worst = r["names"], r["ok1"], r["method1"], r["worst"]
     ok2 = worst < 1e-30
     status = "confirmed" if ok1 and ok2 else "refuted"
@@ -547,12 +550,13 @@ def _cached(name: str, compute: Callable[[], Any]) -> Any:
     return symbolic_cache.cached(name, compute, _CACHE_MODULES)
 
 
+def _comparison_value(e: PrintedEquation) -> dict[str, Any]:
+    c = compare_equation(e)
+    return {"status": c.status, "derived": c.derived_latex, "detail": c.detail, "holds": list(c.holds_as_printed_in)}
+
+
 def _comparison(e: PrintedEquation) -> dict[str, Any]:
-    def compute() -> dict[str, Any]:
-        c = compare_equation(e)
-        return {"status": c.status, "derived": c.derived_latex, "detail": c.detail,
-                "holds": list(c.holds_as_printed_in)}
-    return dict(_cached(f"compare:{e.id}", compute))
+    return dict(_cached(f"compare:{e.id}", lambda: _comparison_value(e)))
 
 
 def _eq87_symbolic(e: PrintedEquation) -> dict[str, Any]:
@@ -681,7 +685,28 @@ def _equation_verdict(p: Params, e: PrintedEquation, eqs: dict[str, PrintedEquat
     return Claim(e.id, kind, status, e.latex, c["derived"], detail, cx, e.where)
 
 
-def verify_all(p: Params | None = None, ids: list[str] | None = None, progress: bool = False) -> list[Claim]:
+def _prefetch_symbolic(jobs: int | None) -> None:
+    """On a cold cache, compute the vehicle-independent comparisons on ``jobs`` cores before the claims ask."""
+    import os
+
+    n = jobs if jobs is not None else min(2, os.cpu_count() or 1)
+    if n < 2:
+        return
+    tasks: dict[str, Callable[[], Any]] = {
+        f"compare:{e.id}": partial(_comparison_value, e) for e in printed_equations() if e.kind != "claim"
+    }
+    tasks["cor2"] = _cor2_symbolic
+
+    def prepare() -> None:
+        for reading in READINGS:
+            for linear in (False, True):
+                derived_quantities(reading, linear)
+
+    symbolic_cache.prefetch(tasks, _CACHE_MODULES, n, prepare)
+
+
+def verify_all(p: Params | None = None, ids: list[str] | None = None, progress: bool = False,
+               jobs: int | None = None) -> list[Claim]:
     """Every claim (or only ``ids`` and what they depend on), in report order.
 
     Parameters
@@ -692,6 +717,9 @@ def verify_all(p: Params | None = None, ids: list[str] | None = None, progress: 
         Compute only these claims (validated first: :class:`InputError` for an unknown id).
     progress : bool
         Report progress (one step per claim) through :class:`pvtol_sym.core.progress.Progress`.
+    jobs : int, optional
+        Processes for the symbolic comparisons when the disk cache does not hold them (default: up to 2;
+        1 computes everything here). Only for a full run (``ids`` None).
 
     Returns
     -------
@@ -707,6 +735,8 @@ def verify_all(p: Params | None = None, ids: list[str] | None = None, progress: 
     check_claim_ids(wanted)
     key = (p, tuple(wanted))
     if key not in _MEMO:
+        if ids is None:
+            _prefetch_symbolic(jobs)  # before the progress bar: fork with no other thread running
         bar = Progress(len(wanted), "verify") if progress else None
         run = _Run(p, bar)
         try:
