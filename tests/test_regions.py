@@ -381,3 +381,16 @@ def test_batch_runs_agree_with_the_linear_prediction_and_the_certificates(report
     for v in checks.values():
         assert v.runs == 40 and v.reached == 0
         assert v.min_margin > v.max_sampling_error
+
+
+def test_one_batch_for_several_sets_equals_a_batch_per_set() -> None:
+    """The certificates stage flies all sets' starts in one batch: each run's result is bit-for-bit the one of
+    its own batch (the RK4 loop is elementwise over runs)."""
+    rng = np.random.default_rng(5)
+    groups = [rng.uniform(-6.0, 6.0, size=(n, 4)) for n in (7, 1, 12)]
+    together = sampling.batch_reaches_groups(P0, groups)
+    for g, t in zip(groups, together, strict=True):
+        alone = sampling.batch_reaches(P0, g)
+        for field in ("reached", "margin", "sampling_error"):
+            assert np.array_equal(getattr(alone, field), getattr(t, field)), field
+    assert sampling.batch_reaches_groups(P0, []) == []

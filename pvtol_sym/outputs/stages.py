@@ -12,7 +12,7 @@ from pvtol_sym.core.params import Params
 from pvtol_sym.outputs import region_figures
 from pvtol_sym.regions import certificates
 from pvtol_sym.regions.analysis import analyse
-from pvtol_sym.regions.sampling import plane_slice, sampled_check
+from pvtol_sym.regions.sampling import plane_slices, sampled_check
 from pvtol_sym.verify.paper_regions import attach_verdicts
 
 __all__ = [
@@ -41,7 +41,7 @@ def write_stage(p: Params, out: Path) -> str:
         "per_set": {name: asdict(c) for name, c in checks.items()},
     }
     write_json(folder / "summary.json", _round_floats(summary))
-    slices = {name: plane_slice(rep, *spec) for name, spec in region_figures.plane_specs(rep).items()}
+    slices = plane_slices(rep, region_figures.plane_specs(rep))
     figs = region_figures.write_figures(rep, slices, out / "figures")
     best = rep.best()
     quad = rep.best_quadratic()

@@ -9,6 +9,7 @@ No verdict is typed in: each comes from a symbolic reduction, an exact rational 
 from __future__ import annotations
 
 from collections.abc import Callable
+from concurrent.futures import Future, ProcessPoolExecutor
 from fractions import Fraction
 from functools import partial
 from typing import Any
@@ -605,8 +606,12 @@ class _Run:
         self.eqs = {e.id: e for e in printed_equations()}
         self.progress = progress
         self._s4: SimResult | None = None
+        #: claims being computed in a forked process (see verify_all), by id
+        self.forked: dict[str, Future[dict[str, Claim]]] = {}
 
     def get(self, cid: str) -> Claim:
+        if cid not in self.done and cid in self.forked:
+            self.done.update(self.forked.pop(cid).result())
         if cid not in self.done:
             self._build(cid)
         return self.done[cid]
@@ -705,6 +710,28 @@ def _prefetch_symbolic(jobs: int | None) -> None:
     symbolic_cache.prefetch(tasks, _CACHE_MODULES, n, prepare)
 
 
+#: Claims that fly long replays (the printed law (87) for 100 s, two 60 s circles): a full run computes them in
+#: a forked process while this one computes the rest (about half of a warm verify's work each).
+_LONG_CLAIMS = ("eq87", "thm2")
+
+
+def _claims_of(p: Params, ids: tuple[str, ...]) -> dict[str, Claim]:
+    run = _Run(p, None)
+    return {cid: run.get(cid) for cid in ids}
+
+
+def _fork_long_claims(run: _Run, jobs: int | None) -> ProcessPoolExecutor | None:
+    import multiprocessing as mp
+    import os
+
+    if (jobs if jobs is not None else min(2, os.cpu_count() or 1)) < 2 or "fork" not in mp.get_all_start_methods():
+        return None
+    pool = ProcessPoolExecutor(1, mp_context=mp.get_context("fork"))
+    future = pool.submit(_claims_of, run.p, _LONG_CLAIMS)
+    run.forked = dict.fromkeys(_LONG_CLAIMS, future)
+    return pool
+
+
 def verify_all(p: Params | None = None, ids: list[str] | None = None, progress: bool = False,
                jobs: int | None = None) -> list[Claim]:
     """Every claim (or only ``ids`` and what they depend on), in report order.
@@ -737,8 +764,10 @@ def verify_all(p: Params | None = None, ids: list[str] | None = None, progress: 
     if key not in _MEMO:
         if ids is None:
             _prefetch_symbolic(jobs)  # before the progress bar: fork with no other thread running
+        run = _Run(p, None)
+        pool = _fork_long_claims(run, jobs) if ids is None else None
         bar = Progress(len(wanted), "verify") if progress else None
-        run = _Run(p, bar)
+        run.progress = bar
         try:
             for cid in wanted:  # one step per requested claim (dependencies are computed inside a step)
                 run.get(cid)
@@ -747,6 +776,8 @@ def verify_all(p: Params | None = None, ids: list[str] | None = None, progress: 
         finally:
             if bar is not None:
                 bar.close()
+            if pool is not None:
+                pool.shutdown(wait=True, cancel_futures=True)
         _MEMO[key] = tuple(run.done[c] for c in wanted)
     return list(_MEMO[key])
 
