@@ -145,10 +145,31 @@ def test_issue_rows_give_a_result_or_one_line() -> None:
 # --- signals and pipes -----------------------------------------------------------------------------------
 
 
-def _start(*args: str, cwd: Path) -> subprocess.Popen[str]:
-    env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
+def _start(*args: str, cwd: Path, env: dict[str, str] | None = None,
+           new_session: bool = False) -> subprocess.Popen[str]:
+    env = dict(os.environ if env is None else env, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
     return subprocess.Popen([sys.executable, "-m", "pvtol_sym", *args], cwd=cwd, env=env, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=new_session)
+
+
+@pytest.mark.parametrize("command", [("all", "--out", "term"), ("verify", "--quiet")])
+def test_ctrl_c_on_a_cold_cache_stops_every_process_at_once(tmp_path: Path, command: tuple[str, ...]) -> None:
+    """A terminal's Ctrl-C reaches the whole process group, workers and their forked workers included: the
+    command exits 130 within seconds with one line, and no process of it is left (before, `all` waited for its
+    stages to finish, and forked workers could be left waiting on a dead queue)."""
+    env = dict(os.environ, PVTOL_SYM_CACHE=str(tmp_path / "cache"))  # cold: the symbolic workers are running
+    proc = _start(*command, cwd=tmp_path, env=env, new_session=True)
+    time.sleep(6.0)
+    assert proc.poll() is None, "finished before the signal"
+    t0 = time.monotonic()
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)  # the pipes close only when every process holding them is gone
+    assert time.monotonic() - t0 < 10
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    assert err.strip().splitlines() == ["pvtol-sym: interrupted (Ctrl-C); no partial output was kept"]
+    with pytest.raises(ProcessLookupError):
+        os.killpg(proc.pid, 0)  # the group is empty
+    assert sorted(q.name for q in tmp_path.iterdir() if q.name != "cache") == []
 
 
 @pytest.mark.parametrize(("sig", "status", "word"), [(signal.SIGINT, 130, "interrupted"),

@@ -104,15 +104,23 @@ def test_license_citation_changelog() -> None:
     assert "## Unreleased" in changelog and f"## {PYPROJECT['project']['version']} - " in changelog
 
 
-def test_every_subcommand_help_has_a_description_defaults_and_an_example() -> None:
-    from pvtol_sym.cli.main import _build_parser
+def test_every_subcommand_help_has_a_description_defaults_and_an_example(capsys: pytest.CaptureFixture[str]) -> None:
+    """In this process (the parser is the same; one interpreter start per subcommand cost ~1 s each); the
+    command itself is run as a subprocess once, for the first subcommand."""
+    from pvtol_sym.cli.main import _build_parser, main
 
     _, commands = _build_parser()
     assert len(commands) >= 7
+    first = next(iter(commands))
+    res = run_cli(first, "--help")
+    assert res.returncode == 0, res.stderr
     for name in commands:
-        res = run_cli(name, "--help")
-        assert res.returncode == 0, res.stderr
-        text = res.stdout
+        with pytest.raises(SystemExit) as stop:
+            main([name, "--help"])
+        assert stop.value.code == 0
+        text = capsys.readouterr().out
+        if name == first:
+            assert text == res.stdout
         assert "Defaults:" in text or "default" in text.split("options:")[0].lower(), f"{name}: no defaults"
         assert re.search(r"^examples?:\n  pvtol-sym " + re.escape(name), text, re.M), f"{name}: no example"
 

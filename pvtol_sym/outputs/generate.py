@@ -12,12 +12,14 @@ import json
 import platform
 import time
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
 from pvtol_sym.core.errors import InputError
 from pvtol_sym.core.io import atomic_dir, sha256_file, write_json
 from pvtol_sym.core.params import Params
+from pvtol_sym.core.workers import kill_pool, worker_init
 
 __all__ = ["PINNED_TOOLS", "Stage", "manifest", "regenerate", "stages"]
 
@@ -121,7 +123,6 @@ def regenerate(out: Path, params: Params, log: Callable[[str], None] = print, jo
         If ``out`` exists but is not an earlier output folder (it would be replaced whole).
     """
     import os
-    from concurrent.futures import ProcessPoolExecutor
 
     from pvtol_sym.core.progress import Progress
 
@@ -137,7 +138,8 @@ def regenerate(out: Path, params: Params, log: Callable[[str], None] = print, jo
                 results.append(_run_stage(stage, params, tmp))
                 bar.update(note=stage.name)
         else:
-            with ProcessPoolExecutor(n_jobs) as pool:
+            pool = ProcessPoolExecutor(n_jobs, initializer=worker_init)
+            try:
                 # the slowest stages first, so that the two processes finish together
                 futures = {st.name: pool.submit(_run_stage, st, params, tmp) for st in
                            sorted(todo, key=lambda st: _EXPECTED_ORDER.index(st.name)
@@ -146,6 +148,10 @@ def regenerate(out: Path, params: Params, log: Callable[[str], None] = print, jo
                 for stage in todo:
                     results.append(futures[stage.name].result())
                     bar.update(note=stage.name)
+            except BaseException:
+                kill_pool(pool)  # Ctrl-C, SIGTERM or a failed stage: stop now, not after the other stages
+                raise
+            pool.shutdown(wait=True)
         for stage, (summary, seconds) in zip(todo, results, strict=True):
             line = f"{stage.name:<12} {seconds:6.2f} s  {summary}"
             log(line)

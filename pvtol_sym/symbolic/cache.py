@@ -30,6 +30,7 @@ from typing import Any
 import sympy as sp
 
 from pvtol_sym.core.io import atomic_write_text
+from pvtol_sym.core.workers import kill_pool, worker_init
 
 __all__ = ["FORMAT", "cache_dir", "cache_key", "cache_path", "cached", "clear_memory", "prefetch"]
 
@@ -166,12 +167,17 @@ def prefetch(tasks: Mapping[str, Callable[[], Any]], modules: tuple[str, ...] = 
     if prepare is not None:
         prepare()
     _FORKED[:] = [fn for _, fn in todo]
+    pool = ProcessPoolExecutor(min(jobs, len(todo)), mp_context=mp.get_context("fork"), initializer=worker_init,
+                               initargs=(False,))
     try:
-        with ProcessPoolExecutor(min(jobs, len(todo)), mp_context=mp.get_context("fork")) as pool:
-            for (name, _), value in zip(todo, pool.map(_run_forked, range(len(todo))), strict=True):
-                store.put(name, value)
+        for (name, _), value in zip(todo, pool.map(_run_forked, range(len(todo))), strict=True):
+            store.put(name, value)
+    except BaseException:
+        kill_pool(pool)  # Ctrl-C or a failed task: what is stored so far stays valid
+        raise
     finally:
         _FORKED.clear()
+    pool.shutdown(wait=True)
     return len(todo)
 
 

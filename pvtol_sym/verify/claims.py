@@ -22,6 +22,7 @@ from pvtol_sym.core import exact
 from pvtol_sym.core.errors import InputError
 from pvtol_sym.core.params import PAPER_GAINS, Params
 from pvtol_sym.core.progress import Progress
+from pvtol_sym.core.workers import kill_pool, worker_init
 from pvtol_sym.dynamics import numeric
 from pvtol_sym.dynamics.laws import printed_law
 from pvtol_sym.sim.replay import replay_record
@@ -726,7 +727,8 @@ def _fork_long_claims(run: _Run, jobs: int | None) -> ProcessPoolExecutor | None
 
     if (jobs if jobs is not None else min(2, os.cpu_count() or 1)) < 2 or "fork" not in mp.get_all_start_methods():
         return None
-    pool = ProcessPoolExecutor(1, mp_context=mp.get_context("fork"))
+    pool = ProcessPoolExecutor(1, mp_context=mp.get_context("fork"), initializer=worker_init,
+                               initargs=(False,))
     future = pool.submit(_claims_of, run.p, _LONG_CLAIMS)
     run.forked = dict.fromkeys(_LONG_CLAIMS, future)
     return pool
@@ -773,11 +775,15 @@ def verify_all(p: Params | None = None, ids: list[str] | None = None, progress: 
                 run.get(cid)
                 if bar is not None:
                     bar.update(note=cid)
+        except BaseException:
+            if pool is not None:
+                kill_pool(pool)
+            raise
         finally:
             if bar is not None:
                 bar.close()
-            if pool is not None:
-                pool.shutdown(wait=True, cancel_futures=True)
+        if pool is not None:
+            pool.shutdown(wait=True)
         _MEMO[key] = tuple(run.done[c] for c in wanted)
     return list(_MEMO[key])
 
