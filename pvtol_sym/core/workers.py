@@ -38,4 +38,6 @@ def kill_pool(pool: ProcessPoolExecutor) -> None:
                 break
             except (ProcessLookupError, PermissionError):
                 continue
-    pool.shutdown(wait=False, cancel_futures=True)
+    # Not cancel_futures=True: the executor's manager thread then marks the queued futures broken, and on 3.11
+    # it raises InvalidStateError (printed as a thread traceback) for one that was cancelled meanwhile.
+    pool.shutdown(wait=False)

@@ -210,22 +210,29 @@ def solve_sos_volume(
     return SosSolution(degree, half, full, vv, grams, float(gamma.value), eps, used, status)
 
 
+#: Iteration cap of the SCS fallback. The programmes SCS solves here converge in ~5000-12000 iterations; one that
+#: does not is infeasible or badly scaled, and SCS's own default (100000) then costs ~13 s to say so.
+SCS_MAX_ITERS = 25_000
+
+
 def _solve(prob: cp.Problem, solver: str | None) -> tuple[str, str]:
     """Clarabel, then SCS if Clarabel fails or stops short; ``(solver, status)`` of the accepted run."""
     order = [solver] if solver else ["CLARABEL", "SCS"]
     last = ("none", "not run")
     for name in order:
+        opts = {"max_iters": SCS_MAX_ITERS} if name == "SCS" else {}
         try:
             with warnings.catch_warnings():
                 # cvxpy warns "Solution may be inaccurate" for an inaccurate status; that status is not
                 # accepted here (only OPTIMAL is, and every certificate is then checked exactly), so the
                 # warning would only be noise on the user's terminal.
                 warnings.filterwarnings("ignore", message="Solution may be inaccurate", category=UserWarning)
-                prob.solve(solver=name)
+                prob.solve(solver=name, **opts)
         except cp.error.SolverError as exc:
             last = (name, f"solver error: {exc}")
             continue
         last = (name, str(prob.status))
         if prob.status == cp.OPTIMAL:
             return last
-    raise SolverError(f"SDP not solved to optimality ({last[0]}: {last[1]}); no certificate")
+    cap = f" within its cap of SCS_MAX_ITERS = {SCS_MAX_ITERS} iterations" if last[0] == "SCS" else ""
+    raise SolverError(f"SDP not solved to optimality ({last[0]}: {last[1]}{cap}); no certificate")
