@@ -24,6 +24,7 @@ from pvtol_sym.sim.replay import replay_counterexample
 from pvtol_sym.sim.simulate import SimResult, simulate, summarize
 from pvtol_sym.sim.tracking import TrackingStudy, tracking_study
 from pvtol_sym.sim.trajectories import SCENARIOS, Trajectory, steady_state_error
+from pvtol_sym.verify.record import Claim
 from pvtol_sym.verify.section4 import paper_section4_observations
 
 __all__ = [
@@ -33,7 +34,10 @@ __all__ = [
     "plot_paper_figures",
     "plot_tracking",
     "simulation_summary",
+    "write_counterexample_figures",
     "write_figures",
+    "write_paper_figures",
+    "write_tracking",
 ]
 
 Array = npt.NDArray[np.float64]
@@ -248,30 +252,38 @@ def simulation_summary(
     }
 
 
-def _counterexample_figures(p: Params, folder: Path) -> list[Path]:
-    """The thrust of each replayable counterexample of the claims report reaching zero."""
-    from pvtol_sym.verify.claims import verify_all
-
+def write_counterexample_figures(p: Params, out: Path, claims: Sequence[Claim]) -> list[Path]:
+    """``out/figures/counterexample_<id>.png``: the thrust of each replayable counterexample of ``claims`` reaching
+    zero (part of the claims stage, which has the claims: the figures stage would have to verify them again)."""
+    folder = Path(out) / "figures"
+    folder.mkdir(parents=True, exist_ok=True)
     paths = []
-    for c in verify_all(p, ids=list(COUNTEREXAMPLE_FIGURES)):  # only these (the stage runs in its own process)
+    for c in claims:
         cx = c.counterexample
-        if not cx:
+        if not cx or c.id not in COUNTEREXAMPLE_FIGURES:
             continue
         res = replay_counterexample(p, cx).run
         paths.append(plot_counterexample(p, {"id": c.id, **cx}, res, folder / f"counterexample_{c.id}.png"))
     return paths
 
 
-def write_figures(p: Params, out: Path, scenarios: Sequence[str] = TRACKING_SCENARIOS) -> str:
-    """Stage ``figures`` of ``pvtol-sym all``: everything under ``out/figures/``; returns a summary line."""
+def write_paper_figures(p: Params, out: Path) -> str:
+    """Stage ``figures`` of ``pvtol-sym all``: Figs. 2-9 of the paper's run and the overview, in ``out/figures/``."""
     folder = Path(out) / "figures"
     folder.mkdir(parents=True, exist_ok=True)
-    res = simulate(p, numeric.hover_state(p), numeric.hover_reference(*PAPER_SET_POINT), 25.0, dt=0.01)
-    paths = plot_paper_figures(p, res, folder)
-    paths.append(plot_overview(p, res, folder / "overview.png"))
+    res = _paper_run(p)
+    paths = [*plot_paper_figures(p, res, folder), plot_overview(p, res, folder / "overview.png")]
+    return f"{len(paths)} PNGs of the paper's run (Figs. 2-9, overview)"
+
+
+def write_tracking(p: Params, out: Path, scenarios: Sequence[str] = TRACKING_SCENARIOS) -> str:
+    """Stage ``tracking`` of ``pvtol-sym all``: the tracking studies' figures and ``simulation_summary.json``
+    (with the paper's run and the Section 4 observations), in ``out/figures/``; returns a summary line."""
+    folder = Path(out) / "figures"
+    folder.mkdir(parents=True, exist_ok=True)
+    res = _paper_run(p)
     studies = {name: tracking_study(p, name) for name in scenarios}
-    paths += plot_tracking(p, studies, folder)
-    paths += _counterexample_figures(p, folder)
+    paths = plot_tracking(p, studies, folder)
     summary = simulation_summary(p, res, studies)
     text = json.dumps(summary, indent=2, sort_keys=True, allow_nan=False) + "\n"
     atomic_write_text(folder / "simulation_summary.json", text)
@@ -285,3 +297,12 @@ def write_figures(p: Params, out: Path, scenarios: Sequence[str] = TRACKING_SCEN
         + f"{len(summary['section4_observations']) - len(fails)} of {len(summary['section4_observations'])} hold"
         + (f" (not: {', '.join(fails)})" if fails else "")
     )
+
+
+def write_figures(p: Params, out: Path, scenarios: Sequence[str] = TRACKING_SCENARIOS) -> str:
+    """Both figure stages (:func:`write_paper_figures`, :func:`write_tracking`) in one call; their summary lines."""
+    return write_paper_figures(p, out) + "; " + write_tracking(p, out, scenarios)
+
+
+def _paper_run(p: Params) -> SimResult:
+    return simulate(p, numeric.hover_state(p), numeric.hover_reference(*PAPER_SET_POINT), 25.0, dt=0.01)

@@ -36,6 +36,16 @@ class Stage:
     run: Callable[[Params, Path], str]
 
 
+def _claims_stage(p: Params, out: Path) -> str:
+    """claims.md, claims.json and the counterexample figures (drawn here, where the claims are)."""
+    from pvtol_sym.outputs import figures, report
+    from pvtol_sym.verify.claims import verify_all
+
+    line = report.write_claims(p, out)
+    paths = figures.write_counterexample_figures(p, out, verify_all(p))  # the claims just written (memoised)
+    return f"{line}; {len(paths)} counterexample figures"
+
+
 def stages() -> list[Stage]:
     """The generators of ``pvtol-sym all``, in order."""
     from pvtol_sym.codegen import library as codegen
@@ -44,8 +54,9 @@ def stages() -> list[Stage]:
 
     return [
         Stage("equations", report.write_equations),
-        Stage("claims", report.write_claims),
-        Stage("figures", figures.write_figures),
+        Stage("claims", _claims_stage),
+        Stage("figures", figures.write_paper_figures),
+        Stage("tracking", figures.write_tracking),
         Stage("c", codegen.run_stage),
         Stage("certificates", outputs_stages.write_stage),
     ]
@@ -161,4 +172,4 @@ def regenerate(out: Path, params: Params, log: Callable[[str], None] = print, jo
 
 
 #: Submission order for the pool: longest first (measured), the rest after.
-_EXPECTED_ORDER = ("claims", "certificates", "figures", "equations", "c")
+_EXPECTED_ORDER = ("certificates", "claims", "tracking", "figures", "equations", "c")

@@ -187,6 +187,8 @@ class FigureEight(Trajectory):
 #: ``s(tau) = 126 tau^5 - 420 tau^6 + 540 tau^7 - 315 tau^8 + 70 tau^9``: the degree-9 polynomial with
 #: s(0) = 0, s(1) = 1 and derivatives 1..4 zero at both ends (so the fourth derivative is continuous).
 _SMOOTHSTEP9 = np.polynomial.Polynomial([0, 0, 0, 0, 0, 126, -420, 540, -315, 70])
+#: It and its derivatives 1..4, formed once (``deriv()`` per call made a reference evaluation cost ~0.4 ms).
+_SMOOTHSTEP9_DERIVATIVES = tuple(_SMOOTHSTEP9.deriv(k) if k else _SMOOTHSTEP9 for k in range(5))
 
 
 def smoothstep9(tau: npt.ArrayLike) -> Array:
@@ -195,11 +197,9 @@ def smoothstep9(tau: npt.ArrayLike) -> Array:
     inside = (tau > 0.0) & (tau < 1.0)
     tc = np.clip(tau, 0.0, 1.0)
     out = np.empty((*tau.shape, 5))
-    poly = _SMOOTHSTEP9
-    for k in range(5):
+    for k, poly in enumerate(_SMOOTHSTEP9_DERIVATIVES):
         val = poly(tc)
         out[..., k] = val if k == 0 else np.where(inside, val, 0.0)
-        poly = poly.deriv()
     return out
 
 

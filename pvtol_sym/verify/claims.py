@@ -711,9 +711,11 @@ def _prefetch_symbolic(jobs: int | None) -> None:
     symbolic_cache.prefetch(tasks, _CACHE_MODULES, n, prepare)
 
 
-#: Claims that fly long replays (the printed law (87) for 100 s, two 60 s circles): a full run computes them in
-#: a forked process while this one computes the rest (about half of a warm verify's work each).
-_LONG_CLAIMS = ("eq87", "thm2")
+#: The claim with the longest replays (the printed law (87) flown 100 s, 25 s and 25 s): a full run computes it in
+#: a forked process while this one computes the rest (each about half of a warm verify's work) ...
+_LONG_CLAIMS = ("eq87",)
+#: ... and asks for it, and for what needs it (the objective (8)), last.
+_AFTER_LONG = ("eq87", "eq8")
 
 
 def _claims_of(p: Params, ids: tuple[str, ...]) -> dict[str, Claim]:
@@ -771,7 +773,8 @@ def verify_all(p: Params | None = None, ids: list[str] | None = None, progress: 
         bar = Progress(len(wanted), "verify") if progress else None
         run.progress = bar
         try:
-            for cid in wanted:  # one step per requested claim (dependencies are computed inside a step)
+            order = [c for c in wanted if c not in _AFTER_LONG] + [c for c in wanted if c in _AFTER_LONG]
+            for cid in order if pool is not None else wanted:  # one step per claim (dependencies inside a step)
                 run.get(cid)
                 if bar is not None:
                     bar.update(note=cid)
