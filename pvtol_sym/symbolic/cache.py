@@ -170,8 +170,11 @@ def prefetch(tasks: Mapping[str, Callable[[], Any]], modules: tuple[str, ...] = 
     pool = ProcessPoolExecutor(min(jobs, len(todo)), mp_context=mp.get_context("fork"), initializer=worker_init,
                                initargs=(False,))
     try:
-        for (name, _), value in zip(todo, pool.map(_run_forked, range(len(todo))), strict=True):
-            store.put(name, value)
+        # submit, not map: an interrupted map cancels its futures, and on 3.11 the executor's thread then
+        # raises InvalidStateError (a printed traceback) when kill_pool breaks the pool
+        futures = [pool.submit(_run_forked, i) for i in range(len(todo))]
+        for (name, _), future in zip(todo, futures, strict=True):
+            store.put(name, future.result())
     except BaseException:
         kill_pool(pool)  # Ctrl-C or a failed task: what is stored so far stays valid
         raise
