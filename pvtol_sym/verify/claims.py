@@ -297,9 +297,11 @@ def _eq87_diagnosis(p: Params, e: PrintedEquation, detail: str) -> tuple[str, di
     wrong = sym["wrong"]
     cx = replay_record(p, numeric.hover_state(p), numeric.hover_reference(-1.0, 1.5), 25.0, "eq87",
                          "the paper's Section 4 scenario flown with the printed law (87)")
-    flat = simulate(p, numeric.hover_state(p), numeric.hover_reference(-1.0, 1.5), 100.0, dt=0.05,
+    # Only the time of u = 0 is read from these two: a coarse output grid (the steps and the event location do
+    # not depend on it) saves interpolating 4500 states.
+    flat = simulate(p, numeric.hover_state(p), numeric.hover_reference(-1.0, 1.5), 100.0, dt=10.0,
                     control=printed_law("eq87-flat"))
-    lit = simulate(p, numeric.hover_state(p), numeric.hover_reference(-1.0, 1.5), 25.0,
+    lit = simulate(p, numeric.hover_state(p), numeric.hover_reference(-1.0, 1.5), 25.0, dt=5.0,
                    control=printed_law("eq24+eq87"))
 
     def outcome(singular: bool, t: float | None, horizon: float) -> str:
