@@ -29,11 +29,11 @@ def test_figures_stage_files_deterministic_and_small(tmp_path: Path) -> None:
         assert 5_000 < f.stat().st_size < 150_000, f.name
         assert b"Software" not in f.read_bytes()  # no version/time metadata chunk
     assert "8 of 8 hold" in line
-    # Regenerating the paper figures gives the same bytes.
+    # The same bytes as the committed generated/figures (drawn by another process, on another day).
+    committed = Path(__file__).resolve().parents[1] / "generated" / "figures"
+    for path in folder.iterdir():
+        assert path.read_bytes() == (committed / path.name).read_bytes(), path.name
     res = simulate(P, numeric.hover_state(P), numeric.hover_reference(-1.0, 1.5), 25.0, dt=0.01)
-    again = plot_paper_figures(P, res, tmp_path / "b")
-    for path in again:
-        assert path.read_bytes() == (folder / path.name).read_bytes(), path.name
     summary = json.loads((folder / "simulation_summary.json").read_text())
     assert summary["paper_scenario"]["u_min"] == float(np.min(res.states[:, 6]))
     assert set(summary["tracking"]) == {"paper", "circle", "figure8", "transition"}

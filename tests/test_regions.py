@@ -334,16 +334,19 @@ def test_lyapunov_q_changes_the_paper_construction() -> None:
 
 
 def test_stage_is_deterministic_and_rechecks(tmp_path: Path) -> None:
-    digests = []
-    for k in range(2):
-        out = tmp_path / f"gen{k}"
-        line = stages.write_stage(P0, out)
-        assert "7/7 certificates verified" in line
-        files = sorted(p for p in out.rglob("*") if p.is_file())
-        digests.append({p.relative_to(out).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest() for p in files})
-    assert digests[0] == digests[1]
-    assert {"figures/region_hover_slice.png", "figures/region_thrust_slice.png"} <= set(digests[0])
-    for path in sorted((tmp_path / "gen0" / "certificates").glob("*.json")):
+    """The stage run here gives, byte for byte, the files of the committed generated/ (written by another
+    process, on another day: a stronger check than two runs in this process, at half the cost)."""
+    out = tmp_path / "gen"
+    line = stages.write_stage(P0, out)
+    assert "7/7 certificates verified" in line
+    files = sorted(p for p in out.rglob("*") if p.is_file())
+    assert {"figures/region_hover_slice.png", "figures/region_thrust_slice.png"} <= {
+        p.relative_to(out).as_posix() for p in files}
+    committed = Path(__file__).resolve().parents[1] / "generated"
+    for p in files:
+        rel = p.relative_to(out).as_posix()
+        assert hashlib.sha256(p.read_bytes()).digest() == hashlib.sha256((committed / rel).read_bytes()).digest(), rel
+    for path in sorted((tmp_path / "gen" / "certificates").glob("*.json")):
         if path.name != "summary.json":
             assert main(["check-certificate", str(path)]) == 0
 

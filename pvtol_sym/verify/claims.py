@@ -563,19 +563,22 @@ def _comparison(e: PrintedEquation) -> dict[str, Any]:
     return dict(_cached(f"compare:{e.id}", lambda: _comparison_value(e)))
 
 
-def _eq87_symbolic(e: PrintedEquation) -> dict[str, Any]:
+def _eq87_matrix_value(e: PrintedEquation) -> dict[str, Any]:
+    """(87) with E^-1 in place of its printed matrix, and the entries where that matrix differs from E^-1."""
     import dataclasses
 
-    def compute() -> dict[str, Any]:
-        matrix = str(e.extra["matrix"])
-        assert e.printed is not None and matrix in e.printed, "eq87: `matrix` must be a part of `printed`"
-        fixed = compare_equation(dataclasses.replace(e, printed=e.printed.replace(matrix, "Einv")))
-        d = derive()
-        printed_m = parse_printed(matrix)
-        wrong = [f"({i + 1},{j + 1}): printed {printed_m[i, j]}, E^-1 {d.Einv[i, j]}"
-                 for i in range(2) for j in range(2) if not equal(printed_m[i, j], d.Einv[i, j])[0]]
-        return {"fixed_status": fixed.status, "fixed_detail": fixed.detail.split(". As printed")[0], "wrong": wrong}
-    return dict(_cached("eq87:matrix", compute))
+    matrix = str(e.extra["matrix"])
+    assert e.printed is not None and matrix in e.printed, "eq87: `matrix` must be a part of `printed`"
+    fixed = compare_equation(dataclasses.replace(e, printed=e.printed.replace(matrix, "Einv")))
+    d = derive()
+    printed_m = parse_printed(matrix)
+    wrong = [f"({i + 1},{j + 1}): printed {printed_m[i, j]}, E^-1 {d.Einv[i, j]}"
+             for i in range(2) for j in range(2) if not equal(printed_m[i, j], d.Einv[i, j])[0]]
+    return {"fixed_status": fixed.status, "fixed_detail": fixed.detail.split(". As printed")[0], "wrong": wrong}
+
+
+def _eq87_symbolic(e: PrintedEquation) -> dict[str, Any]:
+    return dict(_cached("eq87:matrix", partial(_eq87_matrix_value, e)))
 
 
 # ---------------------------------------------------------------- ids and dependencies
@@ -704,6 +707,7 @@ def _prefetch_symbolic(jobs: int | None) -> None:
         f"compare:{e.id}": partial(_comparison_value, e) for e in printed_equations() if e.kind != "claim"
     }
     tasks["cor2"] = _cor2_symbolic
+    tasks["eq87:matrix"] = partial(_eq87_matrix_value, next(e for e in printed_equations() if e.id == "eq87"))
 
     def prepare() -> None:
         for reading in READINGS:
