@@ -49,7 +49,8 @@ def cluster() -> Iterator[object]:
     from distributed import LocalCluster
 
     os.environ.setdefault("PYTHONPATH", str(ROOT))
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+    # A random dashboard port: the suite runs on several processes, and another test's cluster may hold 8787.
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
                       silence_logs=50) as c:
         yield c
 
