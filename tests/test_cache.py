@@ -123,7 +123,7 @@ def test_prefetched_comparisons_equal_serial_ones(cache_in: Path) -> None:
     from pvtol_sym.symbolic.paper import printed_equations
     from pvtol_sym.verify.claims import _comparison_value
 
-    eqs = [e for e in printed_equations() if e.id in ("eq19", "eq24", "eq43")]
+    eqs = [e for e in printed_equations() if e.id in ("eq12", "eq19", "eq54")]  # confirmed, corrected: quick ones
     tasks = {f"compare:{e.id}": (lambda e=e: _comparison_value(e)) for e in eqs}
     assert sc.prefetch(tasks, jobs=2) == 3
     for e in eqs:
