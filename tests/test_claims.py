@@ -116,3 +116,19 @@ def test_json_is_strict(claims) -> None:
     for c in claims.values():
         if c.counterexample:
             assert np.all(np.isfinite(c.counterexample["initial_state"])), c.id
+
+
+def test_counterexample_start_on_the_limit_does_not_crash() -> None:
+    """Found by the long property run: a ball counterexample whose linear error only touches z'' = -g (the
+    first-violation search finds no crossing) used to crash the report with a TypeError on its time."""
+    from pvtol_sym.symbolic.paper import printed_equations
+    from pvtol_sym.verify.region_claims import region_claims
+
+    p = Params(m=1.0, J=1.0, g=1.0, k_tra=(2.0, 6.0, 7.0, 4.0),
+               k_alt=(7.438843167298515, 76.39996300016523, 161.72376685302083, 24.868202645815))
+    eqs = {e.id: e for e in printed_equations()}
+    claims = {c.id: c for c in region_claims(p, eqs["eq76"], eqs["eq82"])}
+    assert claims["thm3"].status in ("confirmed", "refuted", "unverified")
+    assert claims["thm4"].status in ("refuted", "unverified")
+    if claims["thm4"].status == "unverified":
+        assert "did not reach the singularity" in claims["thm4"].detail

@@ -706,8 +706,14 @@ def _prefetch_symbolic(jobs: int | None) -> None:
     tasks: dict[str, Callable[[], Any]] = {
         f"compare:{e.id}": partial(_comparison_value, e) for e in printed_equations() if e.kind != "claim"
     }
+    eqs = {e.id: e for e in printed_equations()}
     tasks["cor2"] = _cor2_symbolic
-    tasks["eq87:matrix"] = partial(_eq87_matrix_value, next(e for e in printed_equations() if e.id == "eq87"))
+    tasks["eq87:matrix"] = partial(_eq87_matrix_value, eqs["eq87"])
+    for eid in ("eq51", "eq52", "eq53", "eq73", "eq74", "eq75"):  # the Lyapunov steps, named as _step_chain_claim does
+        step = str(eqs[eid].extra["step"])
+        tasks[f"lyapunov:{step}"] = partial(proof_steps.lyapunov_step, step)
+    for which in ("V", "Ve"):
+        tasks[f"zero:{which}"] = partial(proof_steps.zero_at_equilibrium, which)
 
     def prepare() -> None:
         for reading in READINGS:

@@ -77,17 +77,19 @@ def region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> li
             assert ce is not None
             e0 = np.array(ce.e0, dtype=float)
             s0 = numeric.hover_initial_state(p, e0, x_d=float(ref[0]), z_d=float(ref[1]))
-            t_lin = ce.t_violation
+            # None: the search on its grid found no crossing (a start on the limit only touches z'' = -g)
+            t_lin = (f"{ce.t_violation:.6g} s" if ce.t_violation is not None
+                     else "no time found within the search horizon (the start touches the limit)")
             cx = replay_record(p, s0, ref, 25.0, "corrected",
                                  f"initial altitude error {np.round(e0, 6).tolist()} (norm {ce.norm:.6g} < "
                                  f"{radius:.6g}), translation at rest, theta(0) = 0; the linear error dynamics reach "
-                                 f"z'' = -g at t = {t_lin:.6g} s")
+                                 f"z'' = -g at t = {t_lin}")
             refuted = bool(cx["singularity_reached"])
             detail = (
                 f"{limit} Counterexample found by maximising the overshoot over the starts of norm {ce.norm:.6g} "
                 f"that are upright with u(0) > 0 (pvtol_sym.regions.ball.ball_verdict); replayed in "
                 f"the nonlinear closed loop (control law {law_eq} in its corrected form): "
-                + (f"the thrust reaches the singularity at t = {cx['t_fail']} s (linear prediction {t_lin:.6g} s)."
+                + (f"the thrust reaches the singularity at t = {cx['t_fail']} s (linear prediction {t_lin})."
                    if refuted else "the thrust did not reach the singularity in 25 s.")
                 + " The proof's flaw is eq (80): a level set of V_alt bounds ||e(t)|| by sqrt(lambda_max/lambda_min)"
                   " ||e_0||, not by ||e_0||, so the norm of the error can grow."
