@@ -132,3 +132,16 @@ def test_counterexample_start_on_the_limit_does_not_crash() -> None:
     assert claims["thm4"].status in ("refuted", "unverified")
     if claims["thm4"].status == "unverified":
         assert "did not reach the singularity" in claims["thm4"].detail
+
+
+def test_forked_claims_equal_one_process() -> None:
+    """A full verify computes the long-replay claim (eq87) in a forked process: the claims are the same as
+    computed in this process alone (jobs=1), counterexamples and details included."""
+    from pvtol_sym.verify import claims as cl
+
+    p = Params(J=0.7)  # not the session fixture's vehicle: nothing memoised
+    one = cl.verify_all(p, jobs=1)
+    cl._MEMO.clear()
+    two = cl.verify_all(p, jobs=2)
+    assert [c.id for c in one] == [c.id for c in two]
+    assert one == two

@@ -560,7 +560,7 @@ def _comparison_value(e: PrintedEquation) -> dict[str, Any]:
 
 
 def _comparison(e: PrintedEquation) -> dict[str, Any]:
-    return dict(_cached(f"compare:{e.id}", lambda: _comparison_value(e)))
+    return dict(_cached(f"compare:{e.id}", partial(_comparison_value, e)))
 
 
 def _eq87_matrix_value(e: PrintedEquation) -> dict[str, Any]:
