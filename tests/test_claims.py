@@ -119,8 +119,8 @@ def test_json_is_strict(claims) -> None:
 
 
 def test_counterexample_start_on_the_limit_does_not_crash() -> None:
-    """Found by the long property run: a ball counterexample whose linear error only touches z'' = -g (the
-    first-violation search finds no crossing) used to crash the report with a TypeError on its time."""
+    """Found by the long property run: the ball of (82) leaves O_inf, but the best start with u(0) > 0 peaks
+    below the limit (no time of violation); the report crashed with a TypeError formatting that time."""
     from pvtol_sym.symbolic.paper import printed_equations
     from pvtol_sym.verify.region_claims import region_claims
 
@@ -145,3 +145,18 @@ def test_forked_claims_equal_one_process() -> None:
     two = cl.verify_all(p, jobs=2)
     assert [c.id for c in one] == [c.id for c in two]
     assert one == two
+
+
+def test_region_summary_says_when_the_best_start_is_no_counterexample() -> None:
+    """Found by the long property run (region mode): the ball leaves O_inf, yet the best start with u(0) > 0 peaks
+    below the limit (no time of violation); `region` crashed formatting that missing time."""
+    from pvtol_sym.regions.analysis import analyse
+    from pvtol_sym.verify.paper_regions import attach_verdicts
+
+    p = Params(m=1.0, J=1.0, g=1.0, k_tra=(24.45198311053802, 50.90396622107604, 29.45198311053802, 4.0),
+               k_alt=(4.917679628926178, 81.96857373822729, 345.5210785476057, 36.655518635258304))
+    rep = attach_verdicts(analyse(p, sos_degrees=(), sos_volume_degrees=(), volume_samples=0))
+    ce = rep.verdicts["eq82"].counterexample
+    assert ce is not None and ce.t_violation is None and ce.peak_output < ce.b
+    line = next(ln for ln in rep.summary_lines() if ln.startswith("paper eq82"))
+    assert "never reaches u = u_min" in line

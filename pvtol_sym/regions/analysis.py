@@ -167,7 +167,10 @@ class RegionReport:
             extra = ""
             if v.counterexample is not None:
                 ce = v.counterexample
-                extra = f"; counterexample |e0| = {ce.norm:.4f} reaches u = u_min at t = {ce.t_violation:.4f} s"
+                extra = (f"; counterexample |e0| = {ce.norm:.4f} reaches u = u_min at t = {ce.t_violation:.4f} s"
+                         if ce.t_violation is not None else
+                         f"; but the best start found with u(0) > 0 (|e0| = {ce.norm:.4f}) peaks at "
+                         f"{ce.peak_output / ce.b:.4f} of the limit: it never reaches u = u_min")
             lines.append(f"paper {name}: ball radius {v.radius:.4g} = {v.ratio:.4f} r*: {word}{extra}")
         lines.append("one initial condition at a time (hover set-point, theta(0) = 0, the other errors zero), as the "
                      "physical value at the edge of the safe range: exact limit | certified")

@@ -27,7 +27,12 @@ Array = npt.NDArray[np.float64]
 
 @dataclass(frozen=True)
 class BallCounterexample:
-    """A start inside the ball whose thrust reaches ``u_min`` (linear prediction, optionally replayed)."""
+    """A start inside the ball whose thrust reaches ``u_min`` (linear prediction, optionally replayed).
+
+    ``t_violation`` is None when the linear prediction from ``e0`` never reaches the limit: the ball leaves
+    ``O_inf``, but the best start found among those with ``u(0) > 0`` peaks below ``b`` (``peak_output < b``), so
+    it is no counterexample, which callers must say.
+    """
 
     e0: tuple[float, ...]
     norm: float

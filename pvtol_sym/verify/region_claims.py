@@ -77,9 +77,9 @@ def region_claims(p: Params, eq76: PrintedEquation, eq82: PrintedEquation) -> li
             assert ce is not None
             e0 = np.array(ce.e0, dtype=float)
             s0 = numeric.hover_initial_state(p, e0, x_d=float(ref[0]), z_d=float(ref[1]))
-            # None: the search on its grid found no crossing (a start on the limit only touches z'' = -g)
+            # None: the best start with u(0) > 0 peaks below the limit (the ball leaves O_inf only elsewhere)
             t_lin = (f"{ce.t_violation:.6g} s" if ce.t_violation is not None
-                     else "no time found within the search horizon (the start touches the limit)")
+                     else f"no time: its output peaks at {ce.peak_output / ce.b:.6g} of the limit")
             cx = replay_record(p, s0, ref, 25.0, "corrected",
                                  f"initial altitude error {np.round(e0, 6).tolist()} (norm {ce.norm:.6g} < "
                                  f"{radius:.6g}), translation at rest, theta(0) = 0; the linear error dynamics reach "
