@@ -8,11 +8,39 @@ and returns without waiting for the other tasks.
 
 from __future__ import annotations
 
+import multiprocessing as mp
 import os
 import signal
+from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 
-__all__ = ["kill_pool", "worker_init"]
+__all__ = ["default_jobs", "fork_pool", "kill_pool", "stopping_on_error", "worker_init"]
+
+
+def default_jobs(jobs: int | None) -> int:
+    """``jobs``, or by default up to 2 processes (the cores CI has)."""
+    return jobs if jobs is not None else min(2, os.cpu_count() or 1)
+
+
+def fork_pool(n: int) -> ProcessPoolExecutor | None:
+    """A pool of ``n`` forked workers that inherit this process's state (no pickling of what they run) and stay
+    in its process group (so they are killed with a pool worker they may run in); None without ``fork``."""
+    if "fork" not in mp.get_all_start_methods():
+        return None
+    return ProcessPoolExecutor(n, mp_context=mp.get_context("fork"), initializer=worker_init, initargs=(False,))
+
+
+@contextmanager
+def stopping_on_error(pool: ProcessPoolExecutor) -> Iterator[ProcessPoolExecutor]:
+    """Use ``pool``; on Ctrl-C, SIGTERM or a failed task kill its workers at once (:func:`kill_pool`) instead
+    of waiting for the tasks still running, else shut it down normally."""
+    try:
+        yield pool
+    except BaseException:
+        kill_pool(pool)
+        raise
+    pool.shutdown(wait=True)
 
 
 def worker_init(own_group: bool = True) -> None:

@@ -19,7 +19,7 @@ from pathlib import Path
 from pvtol_sym.core.errors import InputError
 from pvtol_sym.core.io import atomic_dir, sha256_file, write_json
 from pvtol_sym.core.params import Params
-from pvtol_sym.core.workers import kill_pool, worker_init
+from pvtol_sym.core.workers import default_jobs, stopping_on_error, worker_init
 
 __all__ = ["PINNED_TOOLS", "Stage", "manifest", "regenerate", "stages"]
 
@@ -133,14 +133,12 @@ def regenerate(out: Path, params: Params, log: Callable[[str], None] = print, jo
     InputError
         If ``out`` exists but is not an earlier output folder (it would be replaced whole).
     """
-    import os
-
     from pvtol_sym.core.progress import Progress
 
     out = Path(out)
     _check_replaceable(out)
     todo = stages()
-    n_jobs = max(1, min(len(todo), jobs if jobs is not None else min(2, os.cpu_count() or 1)))
+    n_jobs = max(1, min(len(todo), default_jobs(jobs)))
     lines: list[str] = []
     with atomic_dir(out) as tmp, Progress(len(todo), "all", unit="stage") as bar:
         if n_jobs == 1:
@@ -149,8 +147,8 @@ def regenerate(out: Path, params: Params, log: Callable[[str], None] = print, jo
                 results.append(_run_stage(stage, params, tmp))
                 bar.update(note=stage.name)
         else:
-            pool = ProcessPoolExecutor(n_jobs, initializer=worker_init)
-            try:
+            # own process groups: an interrupted run kills each stage with what it forked
+            with stopping_on_error(ProcessPoolExecutor(n_jobs, initializer=worker_init)) as pool:
                 # the slowest stages first, so that the two processes finish together
                 futures = {st.name: pool.submit(_run_stage, st, params, tmp) for st in
                            sorted(todo, key=lambda st: _EXPECTED_ORDER.index(st.name)
@@ -159,10 +157,6 @@ def regenerate(out: Path, params: Params, log: Callable[[str], None] = print, jo
                 for stage in todo:
                     results.append(futures[stage.name].result())
                     bar.update(note=stage.name)
-            except BaseException:
-                kill_pool(pool)  # Ctrl-C, SIGTERM or a failed stage: stop now, not after the other stages
-                raise
-            pool.shutdown(wait=True)
         for stage, (summary, seconds) in zip(todo, results, strict=True):
             line = f"{stage.name:<12} {seconds:6.2f} s  {summary}"
             log(line)

@@ -30,7 +30,7 @@ from typing import Any
 import sympy as sp
 
 from pvtol_sym.core.io import atomic_write_text
-from pvtol_sym.core.workers import kill_pool, worker_init
+from pvtol_sym.core.workers import fork_pool, stopping_on_error
 
 __all__ = ["FORMAT", "cache_dir", "cache_key", "cache_path", "cached", "clear_memory", "prefetch"]
 
@@ -157,30 +157,23 @@ def prefetch(tasks: Mapping[str, Callable[[], Any]], modules: tuple[str, ...] = 
     number of entries computed. ``prepare`` runs here first when there is work (what every task needs, e.g.
     the derivation, computed once instead of once per worker).
     """
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
-
     store = _store(cache_key(modules))
     todo = [(name, fn) for name, fn in tasks.items() if name not in store.entries]
-    if jobs < 2 or len(todo) < 2 or "fork" not in mp.get_all_start_methods():
+    pool = fork_pool(min(jobs, len(todo))) if jobs >= 2 and len(todo) >= 2 else None
+    if pool is None:
         return 0
     if prepare is not None:
-        prepare()
+        prepare()  # before the workers start: they fork when the first task is submitted
     _FORKED[:] = [fn for _, fn in todo]
-    pool = ProcessPoolExecutor(min(jobs, len(todo)), mp_context=mp.get_context("fork"), initializer=worker_init,
-                               initargs=(False,))
     try:
-        # submit, not map: an interrupted map cancels its futures, and on 3.11 the executor's thread then
-        # raises InvalidStateError (a printed traceback) when kill_pool breaks the pool
-        futures = [pool.submit(_run_forked, i) for i in range(len(todo))]
-        for (name, _), future in zip(todo, futures, strict=True):
-            store.put(name, future.result())
-    except BaseException:
-        kill_pool(pool)  # Ctrl-C or a failed task: what is stored so far stays valid
-        raise
+        with stopping_on_error(pool):  # Ctrl-C or a failed task: what is stored so far stays valid
+            # submit, not map: an interrupted map cancels its futures, and on 3.11 the executor's thread then
+            # raises InvalidStateError (a printed traceback) when kill_pool breaks the pool
+            futures = [pool.submit(_run_forked, i) for i in range(len(todo))]
+            for (name, _), future in zip(todo, futures, strict=True):
+                store.put(name, future.result())
     finally:
         _FORKED.clear()
-    pool.shutdown(wait=True)
     return len(todo)
 
 

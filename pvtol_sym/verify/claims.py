@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from concurrent.futures import Future, ProcessPoolExecutor
+from contextlib import nullcontext
 from fractions import Fraction
 from functools import partial
 from typing import Any
@@ -22,7 +23,7 @@ from pvtol_sym.core import exact
 from pvtol_sym.core.errors import InputError
 from pvtol_sym.core.params import PAPER_GAINS, Params
 from pvtol_sym.core.progress import Progress
-from pvtol_sym.core.workers import kill_pool, worker_init
+from pvtol_sym.core.workers import default_jobs, fork_pool, stopping_on_error
 from pvtol_sym.dynamics import numeric
 from pvtol_sym.dynamics.laws import printed_law
 from pvtol_sym.sim.replay import replay_record
@@ -160,8 +161,11 @@ def _cor2_symbolic() -> dict[str, Any]:
     return {"names": names, "ok1": ok1, "method1": method1, "worst": worst}
 
 
+_COR2_TASK = ("cor2", _cor2_symbolic)
+
+
 def _cor2(eq24: Claim) -> Claim:
-    r = _cached("cor2", _cor2_symbolic)
+    r = _cached(*_COR2_TASK)
     names, ok1, method1, worst = r["names"], r["ok1"], r["method1"], r["worst"]
     ok2 = worst < 1e-30
     status = "confirmed" if ok1 and ok2 else "refuted"
@@ -432,7 +436,7 @@ def _objective_claim(eq: PrintedEquation, run: _Run) -> Claim:
 
 
 def _zero_claim(eq: PrintedEquation, which: str, run: _Run) -> Claim:
-    r = _cached(f"zero:{which}", lambda: proof_steps.zero_at_equilibrium(which))
+    r = _cached(*_zero_task(which))
     holds_in = r["holds_in"]
     defn = "eq49" if which == "V" else "eq69"
     pd = run.get("eq39").status == "confirmed" and run.get("eq40").status == "confirmed"
@@ -455,7 +459,7 @@ def _zero_claim(eq: PrintedEquation, which: str, run: _Run) -> Claim:
 
 def _step_chain_claim(eq: PrintedEquation, run: _Run) -> Claim:
     step = str(eq.extra["step"])
-    r = _cached(f"lyapunov:{step}", lambda: proof_steps.lyapunov_step(step))
+    r = _cached(*_lyapunov_task(step))
     n = equation_number(eq.id)
     prev = {51: ("eq48", "eq49"), 52: ("eq51", "eq50"), 53: ("eq52", "eq39", "eq40"),
             73: ("eq72", "eq69"), 74: ("eq73", "eq70", "eq67"), 75: ("eq74", "eq39", "eq40")}[n]
@@ -554,13 +558,34 @@ def _cached(name: str, compute: Callable[[], Any]) -> Any:
     return symbolic_cache.cached(name, compute, _CACHE_MODULES)
 
 
+# The cached symbolic computations that a cold full run prefetches (see _prefetch_symbolic): each as
+# (entry name, computation), so that the builders and the prefetch name an entry in one place.
+Task = tuple[str, Callable[[], Any]]
+
+
+def _comparison_task(e: PrintedEquation) -> Task:
+    return f"compare:{e.id}", partial(_comparison_value, e)
+
+
+def _eq87_matrix_task(e: PrintedEquation) -> Task:
+    return "eq87:matrix", partial(_eq87_matrix_value, e)
+
+
+def _lyapunov_task(step: str) -> Task:
+    return f"lyapunov:{step}", partial(proof_steps.lyapunov_step, step)
+
+
+def _zero_task(which: str) -> Task:
+    return f"zero:{which}", partial(proof_steps.zero_at_equilibrium, which)
+
+
 def _comparison_value(e: PrintedEquation) -> dict[str, Any]:
     c = compare_equation(e)
     return {"status": c.status, "derived": c.derived_latex, "detail": c.detail, "holds": list(c.holds_as_printed_in)}
 
 
 def _comparison(e: PrintedEquation) -> dict[str, Any]:
-    return dict(_cached(f"compare:{e.id}", partial(_comparison_value, e)))
+    return dict(_cached(*_comparison_task(e)))
 
 
 def _eq87_matrix_value(e: PrintedEquation) -> dict[str, Any]:
@@ -578,7 +603,7 @@ def _eq87_matrix_value(e: PrintedEquation) -> dict[str, Any]:
 
 
 def _eq87_symbolic(e: PrintedEquation) -> dict[str, Any]:
-    return dict(_cached("eq87:matrix", partial(_eq87_matrix_value, e)))
+    return dict(_cached(*_eq87_matrix_task(e)))
 
 
 # ---------------------------------------------------------------- ids and dependencies
@@ -698,22 +723,17 @@ def _equation_verdict(p: Params, e: PrintedEquation, eqs: dict[str, PrintedEquat
 
 def _prefetch_symbolic(jobs: int | None) -> None:
     """On a cold cache, compute the vehicle-independent comparisons on ``jobs`` cores before the claims ask."""
-    import os
-
-    n = jobs if jobs is not None else min(2, os.cpu_count() or 1)
+    n = default_jobs(jobs)
     if n < 2:
         return
-    tasks: dict[str, Callable[[], Any]] = {
-        f"compare:{e.id}": partial(_comparison_value, e) for e in printed_equations() if e.kind != "claim"
-    }
     eqs = {e.id: e for e in printed_equations()}
-    tasks["cor2"] = _cor2_symbolic
-    tasks["eq87:matrix"] = partial(_eq87_matrix_value, eqs["eq87"])
-    for eid in ("eq51", "eq52", "eq53", "eq73", "eq74", "eq75"):  # the Lyapunov steps, named as _step_chain_claim does
-        step = str(eqs[eid].extra["step"])
-        tasks[f"lyapunov:{step}"] = partial(proof_steps.lyapunov_step, step)
-    for which in ("V", "Ve"):
-        tasks[f"zero:{which}"] = partial(proof_steps.zero_at_equilibrium, which)
+    tasks: dict[str, Callable[[], Any]] = dict(
+        [_COR2_TASK, _eq87_matrix_task(eqs["eq87"])]
+        + [_comparison_task(e) for e in eqs.values() if e.kind != "claim"]
+        # the Lyapunov steps of (51)-(53), (73)-(75), as _step_chain_claim asks for them
+        + [_lyapunov_task(str(eqs[i].extra["step"])) for i in ("eq51", "eq52", "eq53", "eq73", "eq74", "eq75")]
+        + [_zero_task(which) for which in ("V", "Ve")]
+    )
 
     def prepare() -> None:
         for reading in READINGS:
@@ -736,15 +756,9 @@ def _claims_of(p: Params, ids: tuple[str, ...]) -> dict[str, Claim]:
 
 
 def _fork_long_claims(run: _Run, jobs: int | None) -> ProcessPoolExecutor | None:
-    import multiprocessing as mp
-    import os
-
-    if (jobs if jobs is not None else min(2, os.cpu_count() or 1)) < 2 or "fork" not in mp.get_all_start_methods():
-        return None
-    pool = ProcessPoolExecutor(1, mp_context=mp.get_context("fork"), initializer=worker_init,
-                               initargs=(False,))
-    future = pool.submit(_claims_of, run.p, _LONG_CLAIMS)
-    run.forked = dict.fromkeys(_LONG_CLAIMS, future)
+    pool = fork_pool(1) if default_jobs(jobs) >= 2 else None
+    if pool is not None:
+        run.forked = dict.fromkeys(_LONG_CLAIMS, pool.submit(_claims_of, run.p, _LONG_CLAIMS))
     return pool
 
 
@@ -784,21 +798,18 @@ def verify_all(p: Params | None = None, ids: list[str] | None = None, progress: 
         pool = _fork_long_claims(run, jobs) if ids is None else None
         bar = Progress(len(wanted), "verify") if progress else None
         run.progress = bar
-        try:
+        order = wanted
+        if pool is not None:
             order = [c for c in wanted if c not in _AFTER_LONG] + [c for c in wanted if c in _AFTER_LONG]
-            for cid in order if pool is not None else wanted:  # one step per claim (dependencies inside a step)
-                run.get(cid)
-                if bar is not None:
-                    bar.update(note=cid)
-        except BaseException:
-            if pool is not None:
-                kill_pool(pool)
-            raise
+        try:
+            with stopping_on_error(pool) if pool is not None else nullcontext():
+                for cid in order:  # one step per claim (dependencies are computed inside a step)
+                    run.get(cid)
+                    if bar is not None:
+                        bar.update(note=cid)
         finally:
             if bar is not None:
                 bar.close()
-        if pool is not None:
-            pool.shutdown(wait=True)
         _MEMO[key] = tuple(run.done[c] for c in wanted)
     return list(_MEMO[key])
 
